@@ -169,8 +169,7 @@ def test_supervisor_switches_with_hysteresis(acrobot):
         mode = "swing-up"
 
         def compute(self, t, q, v):
-            self._tau[:] = 0.0
-            return self._tau
+            return np.zeros(1)
 
     supervisor = ua.Supervisor(Hold(acrobot), lqr, threshold=1.0, exit_threshold=3.0)
     goal = lqr.goal

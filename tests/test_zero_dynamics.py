@@ -4,7 +4,6 @@ and its claims about Figures 5, 6 and 8; the `underact paper` reproduction."""
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest

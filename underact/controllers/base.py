@@ -9,11 +9,9 @@ import pinocchio as pin
 
 from ..exceptions import InputError
 from ..system import System
+from .kernels import saturate
 
-__all__ = ["Controller", "ModelBasedController", "as_gain", "as_torque_limit", "angle_mask", "wrap_in_place"]
-
-TWO_PI = 2.0 * np.pi
-
+__all__ = ["Controller", "ModelBasedController", "as_gain", "as_torque_limit", "angle_flags", "stacked"]
 
 class Controller(ABC):
     """A control law ``tau = controller(t, q, v)`` with ``reset()``.
@@ -32,26 +30,22 @@ class Controller(ABC):
     def __init__(self, system: System, torque_limit=None) -> None:
         self.system = system
         self.torque_limit = as_torque_limit(torque_limit, system)
-        self._tau = np.zeros(system.n_active)
         self.saturation_count = 0
         self.peak_demand = np.zeros(system.n_active)
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Active torques at time ``t`` and state ``(q, v)``."""
         tau = self.compute(t, q, v)
-        limit = self.torque_limit
-        if limit is None:
+        if self.torque_limit is None:
             return tau
-        magnitude = np.abs(tau)
-        np.maximum(self.peak_demand, magnitude, out=self.peak_demand)
-        if np.any(magnitude > limit):
+        tau = np.asarray(tau, dtype=float)  # a subclass may return a list
+        if saturate(tau, self.torque_limit, self.peak_demand):
             self.saturation_count += 1
-            np.clip(tau, -limit, limit, out=tau)
         return tau
 
     @abstractmethod
     def compute(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """The unsaturated law; may return an internal buffer."""
+        """The unsaturated law, as a new float array (m,) that the caller may keep."""
 
     def reset(self) -> None:
         """Forget internal state and saturation statistics."""
@@ -123,23 +117,12 @@ def _numbers(value, label: str) -> np.ndarray:
         raise InputError(f"{label} must be a number or a vector of numbers, got {value!r}") from None
 
 
-def angle_mask(system: System, index: np.ndarray) -> bool | np.ndarray:
-    """Which entries of ``q[index]`` are angles: ``True`` for all (the common
-    case, wrapped without a mask), ``False`` for none, else a boolean mask."""
-    mask = system.is_angle[index]
-    if mask.all():
-        return True
-    if not mask.any():
-        return False
-    return mask
+def angle_flags(system: System, index: np.ndarray) -> np.ndarray:
+    """Which entries of ``q[index]`` are angles (their errors are wrapped)."""
+    return np.ascontiguousarray(system.is_angle[index], dtype=np.bool_)
 
 
-def wrap_in_place(x: np.ndarray, mask: bool | np.ndarray) -> np.ndarray:
-    """Wrap the angular entries of a difference ``x`` to [-pi, pi), in place."""
-    if mask is True:
-        x += np.pi
-        np.remainder(x, TWO_PI, out=x)
-        x -= np.pi
-    elif mask is not False:
-        x[..., mask] = np.remainder(x[..., mask] + np.pi, TWO_PI) - np.pi
-    return x
+def stacked(count: int, *arrays: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Each array as ``count`` rows (a read-only view: a reference may return
+    one value for a whole stack of states)."""
+    return tuple(np.broadcast_to(x, (count, x.shape[-1])) for x in arrays)

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..dynamics import matvec, solve_small
 from ..system import System
-from .base import ModelBasedController
+from .base import ModelBasedController, stacked
+from .kernels import collocated_control, collocated_controls
 from .outer_loop import OuterLoop, check_reference
 from .references import Reference
 
 __all__ = ["CollocatedPFL"]
+
 
 class CollocatedPFL(ModelBasedController):
     """Linearize the active joints: ``tau = M22bar v2 + h2bar + phi2bar``, eq. (11).
@@ -20,7 +21,8 @@ class CollocatedPFL(ModelBasedController):
     realizable (55). Computed as ``tau = M21 q1dd + M22 v2 + h2 + phi2`` with
     ``q1dd = -M11^-1 (M12 v2 + h1 + phi1)`` (eq. 7), which equals (11) and
     needs one l x l solve: with ``r = M [0; v2] + h + phi``,
-    ``q1dd = -M11^-1 r1`` and ``tau = r2 + M21 q1dd``.
+    ``q1dd = -M11^-1 r1`` and ``tau = r2 + M21 q1dd``, in one compiled
+    kernel (:func:`~underact.controllers.kernels.collocated_control`).
 
     Parameters
     ----------
@@ -42,26 +44,27 @@ class CollocatedPFL(ModelBasedController):
     def __init__(self, system: System, reference: Reference | None = None, kp=50.0, kd=10.0,
                  outer_loop: str = "auto", torque_limit=None) -> None:
         super().__init__(system, torque_limit)
-        self.reference = check_reference(reference, system.n_active, np.zeros(system.n_active), "active")
-        self._outer = OuterLoop(system, "active", self.reference, kp, kd, outer_loop)
-        self.outer_loop, self.kp, self.kd = self._outer.loop, self._outer.kp, self._outer.kd
-        self._acceleration = np.zeros(system.n)  # [q1dd = 0; v2], see compute()
-        self.last_v2 = np.zeros(system.n_active)
-
-    def commanded_acceleration(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """v2 from the outer loop (15) or (55), for one state or a stack."""
-        return self._outer(t, q, v)
+        l, m = system.n_passive, system.n_active
+        self.reference = check_reference(reference, m, np.zeros(m), "active")
+        outer = OuterLoop(system, "active", self.reference, kp, kd, outer_loop)
+        self.outer_loop, self.kp, self.kd = outer.loop, outer.kp, outer.kd
+        self._arguments = (*outer.arguments, system.passive_index, system.active_index)
+        self._work = (np.empty(system.n), np.empty((l, l)), np.empty(l), np.zeros(m))
+        #: The commanded active accelerations v2 of the last call (a buffer
+        #: that the next call overwrites; (N, m) after a batched call).
+        self.last_v2 = self._work[-1]
 
     def law(self, t, q, v, M, b):
-        ix = self.system.blocks
-        v2 = self.commanded_acceleration(t, q, v)
-        self.last_v2 = v2
-        y = self._acceleration if q.ndim == 1 else np.zeros_like(q)
-        y[ix.a] = v2
-        r = matvec(M, y)
-        r += b
-        q1dd = solve_small(M[ix.pp], -r[ix.p])
-        return r[ix.a] + matvec(M[ix.ap], q1dd)
+        ref_q, ref_v, ref_a = self.reference.evaluate(t, q, v, M)
+        tau = np.empty(q.shape[:-1] + (self.system.n_active,))
+        if q.ndim == 1:
+            collocated_control(q, v, M, b, ref_q, ref_v, ref_a, *self._arguments, *self._work, tau)
+            self.last_v2 = self._work[-1]
+        else:
+            self.last_v2 = np.empty_like(tau)
+            collocated_controls(q, v, M, b, *stacked(len(q), ref_q, ref_v, ref_a), *self._arguments,
+                                self.last_v2, tau)
+        return tau
 
     def reset(self) -> None:
         super().reset()

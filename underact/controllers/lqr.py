@@ -7,7 +7,8 @@ from scipy.linalg import LinAlgError, solve_continuous_are
 
 from ..exceptions import InputError
 from ..system import System
-from .base import Controller, angle_mask, wrap_in_place
+from .base import Controller, angle_flags
+from .kernels import lqr_cost, lqr_costs, lqr_torque, lqr_torques
 from .scaling import natural_frequency, torque_scale
 
 __all__ = ["LQR"]
@@ -68,18 +69,17 @@ class LQR(Controller):
                 f"stabilizing solution ({err}); is the linearization stabilizable?"
             ) from None
         self.K = np.linalg.solve(R, self.B.T @ self.S)
-        self._wrap = angle_mask(system, np.arange(n))
-        self._Kq, self._Kv = self.K[:, :n].T.copy(), self.K[:, n:].T.copy()
-
-    def error(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """x - x_eq with angles wrapped, for one state (2n,) or a stack (N, 2n)."""
-        dq = wrap_in_place(q - self.goal, self._wrap)
-        return np.concatenate([dq, v], axis=-1)
+        self._wrap = angle_flags(system, np.arange(n))
+        self._dx = np.empty(2 * n)
 
     def cost_to_go(self, q: np.ndarray, v: np.ndarray) -> float | np.ndarray:
-        """(x - x_eq)^T S (x - x_eq), the LQR value function (one per state)."""
-        dx = self.error(q, v)
-        return np.sum((dx @ self.S) * dx, axis=-1)
+        """(x - x_eq)^T S (x - x_eq), the LQR value function (angles wrapped),
+        for one state or a stack (one cost per state)."""
+        if q.ndim == 1:
+            return lqr_cost(q, v, self.goal, self.S, self._wrap, self._dx)
+        cost = np.empty(len(q))
+        lqr_costs(q, v, self.goal, self.S, self._wrap, cost)
+        return cost
 
     def closed_loop_eigenvalues(self) -> np.ndarray:
         """Eigenvalues of A - B K (all in the open left half plane)."""
@@ -90,8 +90,12 @@ class LQR(Controller):
 
     def law(self, t, q, v, M=None, b=None):
         """tau_eq - K (x - x_eq) for one state or a stack (needs no dynamics terms)."""
-        dq = wrap_in_place(q - self.goal, self._wrap)
-        return self.tau_eq - dq @ self._Kq - v @ self._Kv
+        tau = np.empty(q.shape[:-1] + (self.system.n_active,))
+        if q.ndim == 1:
+            lqr_torque(q, v, self.goal, self.tau_eq, self.K, self._wrap, tau)
+        else:
+            lqr_torques(q, v, self.goal, self.tau_eq, self.K, self._wrap, tau)
+        return tau
 
     def __repr__(self) -> str:
         return f"LQR(goal={np.round(self.goal, 6).tolist()}{self._limit_repr()})"

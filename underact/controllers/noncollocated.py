@@ -9,8 +9,8 @@ import numpy as np
 from ..coupling import require_coupling
 from ..exceptions import CouplingError, InputError, UnderactWarning
 from ..system import System
-from ..dynamics import matvec, solve_small
-from .base import ModelBasedController, angle_mask, as_gain, wrap_in_place
+from .base import ModelBasedController, angle_flags, as_gain, stacked
+from .kernels import noncollocated_control, noncollocated_controls
 from .outer_loop import OuterLoop, check_reference
 from .references import Reference
 
@@ -75,8 +75,8 @@ class NonCollocatedPFL(ModelBasedController):
         # the upright search costs a few optimizer runs: only without a reference
         default = system.upright_configuration()[system.passive_index] if reference is None else None
         self.reference = check_reference(reference, l, default, "passive")
-        self._outer = OuterLoop(system, "passive", self.reference, kp, kd, outer_loop)
-        self.outer_loop, self.kp, self.kd = self._outer.loop, self._outer.kp, self._outer.kd
+        outer = OuterLoop(system, "passive", self.reference, kp, kd, outer_loop)
+        self.outer_loop, self.kp, self.kd = outer.loop, outer.kp, outer.kd
         if posture is not None:
             posture = np.atleast_1d(np.asarray(posture, dtype=float))
             if posture.shape != (m,):
@@ -85,30 +85,15 @@ class NonCollocatedPFL(ModelBasedController):
         self.posture = posture
         self.posture_kp = as_gain(posture_kp, m, "posture_kp")
         self.posture_kd = as_gain(posture_kd, m, "posture_kd")
-        self._wrap_posture = angle_mask(system, system.active_index)
-        self._eye_m = np.eye(m)
         self._tol2 = self.singular_tol ** 2
+        self._arguments = (*outer.arguments, system.passive_index, system.active_index, self._tol2,
+                           np.zeros(m) if posture is None else posture, self.posture_kp, self.posture_kd,
+                           angle_flags(system, system.active_index), posture is not None)
+        self._work = (np.empty((l, l)), np.empty(l), np.zeros(m), np.zeros(l), np.empty(m))
         self.singular_count = 0
-        self.last_v1 = np.zeros(l)
-
-    def commanded_acceleration(self, t, q, v) -> np.ndarray:
-        """v1 from the outer loop (38) or (56), for one state or a stack."""
-        return self._outer(t, q, v)
-
-    def pseudo_inverse(self, M12: np.ndarray, t: float, q: np.ndarray) -> np.ndarray:
-        """M12^+, eq. (31), damped near a singularity (see the class notes).
-
-        ``M12`` is (l, m) or a stack (N, l, m); so is ``q``.
-        """
-        M12T = np.swapaxes(M12, -1, -2)
-        gram = M12 @ M12T
-        smallest = gram[..., 0, 0] if self.system.n_passive == 1 else np.linalg.eigvalsh(gram)[..., 0]
-        singular = smallest < self._tol2
-        if np.any(singular):
-            self._near_singular(t, q if q.ndim == 1 else q[np.flatnonzero(singular)[0]],
-                                float(np.min(smallest)), int(np.count_nonzero(singular)))
-            gram = gram + self._tol2 * np.eye(self.system.n_passive) * singular[..., None, None]
-        return np.swapaxes(solve_small(gram, M12), -1, -2)
+        #: The commanded passive accelerations v1 of the last call (a buffer
+        #: that the next call overwrites; (N, l) after a batched call).
+        self.last_v1 = self._work[3]
 
     def _near_singular(self, t: float, q: np.ndarray, smallest: float, count: int) -> None:
         if self.on_singular == "raise":
@@ -123,18 +108,23 @@ class NonCollocatedPFL(ModelBasedController):
         self.singular_count += count
 
     def law(self, t, q, v, M, b):
-        ix = self.system.blocks
-        v1 = self.commanded_acceleration(t, q, v)
-        self.last_v1 = v1
-        M12 = M[ix.pa]
-        pinv = self.pseudo_inverse(M12, t, q)
-        v2 = -matvec(pinv, matvec(M[ix.pp], v1) + b[ix.p])
-        if self.posture is not None:
-            error = wrap_in_place(self.posture - q[ix.a], self._wrap_posture)
-            w = self.posture_kp * error - self.posture_kd * v[ix.a]
-            v2 += matvec(self._eye_m - pinv @ M12, w)
-        tau = matvec(M[ix.ap], v1) + matvec(M[ix.aa], v2)
-        tau += b[ix.a]
+        ref_q, ref_v, ref_a = self.reference.evaluate(t, q, v, M)
+        tau = np.empty(q.shape[:-1] + (self.system.n_active,))
+        if q.ndim == 1:
+            smallest = noncollocated_control(q, v, M, b, ref_q, ref_v, ref_a, *self._arguments,
+                                             *self._work, tau)
+            self.last_v1 = self._work[3]
+            if smallest < self._tol2:
+                self._near_singular(t, q, smallest, 1)
+            return tau
+        self.last_v1 = np.empty(q.shape[:-1] + (self.system.n_passive,))
+        smallest = np.empty(len(q))
+        noncollocated_controls(q, v, M, b, *stacked(len(q), ref_q, ref_v, ref_a), *self._arguments,
+                               self.last_v1, smallest, tau)
+        singular = smallest < self._tol2
+        if np.any(singular):
+            self._near_singular(t, q[np.flatnonzero(singular)[0]], float(np.min(smallest)),
+                                int(np.count_nonzero(singular)))
         return tau
 
     def reset(self) -> None:

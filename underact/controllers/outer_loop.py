@@ -3,11 +3,9 @@ linearized output from its reference, eqs. (15)/(38) and (55)/(56)."""
 
 from __future__ import annotations
 
-import numpy as np
-
 from ..exceptions import InputError
 from ..system import System
-from .base import angle_mask, as_gain, wrap_in_place
+from .base import angle_flags, as_gain
 from .references import ConstantReference, Reference
 
 __all__ = ["OuterLoop", "check_reference", "check_outer_loop"]
@@ -49,8 +47,9 @@ class OuterLoop:
 
     ``tracking``, eqs. (15)/(38): ``qdd_d + kd (qd_d - qd) + kp (q_d - q)``;
     ``realizable``, eqs. (55)/(56): ``kp (q_d - q) - kd qd``, with angle
-    errors wrapped to [-pi, pi). Which law, which indexer and which angles
-    are fixed here, once; a call works for one state or a stack.
+    errors wrapped to [-pi, pi). Which law, which joints and which of them
+    are angles are fixed here, once: ``arguments`` is what the compiled
+    kernels (:mod:`underact.controllers.kernels`) take for them.
     """
 
     def __init__(self, system: System, output: str, reference: Reference, kp, kd, loop: str) -> None:
@@ -59,17 +58,4 @@ class OuterLoop:
         self.loop = check_outer_loop(loop, reference)
         self.kp = as_gain(kp, index.size, "kp")
         self.kd = as_gain(kd, index.size, "kd")
-        self._output = system.blocks.a if output == "active" else system.blocks.p
-        self._wrap = angle_mask(system, index)
-        self._command = self._tracking if self.loop == "tracking" else self._realizable
-
-    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        qd, qd_dot, qd_ddot = self.reference(t, q, v)
-        error = wrap_in_place(qd - q[self._output], self._wrap)
-        return self._command(error, v[self._output], qd_dot, qd_ddot)
-
-    def _tracking(self, error, velocity, ref_velocity, ref_acceleration):
-        return ref_acceleration + self.kd * (ref_velocity - velocity) + self.kp * error
-
-    def _realizable(self, error, velocity, ref_velocity, ref_acceleration):
-        return self.kp * error - self.kd * velocity
+        self.arguments = (self.kp, self.kd, angle_flags(system, index), self.loop == "tracking")

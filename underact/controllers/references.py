@@ -44,6 +44,12 @@ class Reference(ABC):
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The desired position, velocity and acceleration of the output."""
 
+    def evaluate(self, t: float, q: np.ndarray, v: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The same as the call, given the mass matrix at ``q`` that the
+        controller has already computed (one (n, n) or a stack (N, n, n)).
+        References that need M override this to skip recomputing it."""
+        return self(t, q, v)
+
     def reset(self) -> None:
         """Forget internal state (none by default)."""
 
@@ -254,13 +260,15 @@ class EnergyShapingReference(Reference):
         self._scaled_alpha = 2.0 / np.pi * self.alpha
         self._batch: BatchDynamics | None = None  # built on the first batched call
 
-    def _locked(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, float]:
-        """Locked velocity u = M11^-1 p1 and locked energy E_lock at one state."""
+    def _locked(self, q: np.ndarray, v: np.ndarray, M: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+        """Locked velocity u = M11^-1 p1 and locked energy E_lock at one state
+        (M, the mass matrix at q, is computed when not given)."""
         system, ix = self.system, self.system.blocks
         qp = system.to_pinocchio(q)
-        M = pin.crba(system.model, system.data, qp)
+        if M is None:
+            M = pin.crba(system.model, system.data, qp)
         momentum = M[ix.pp] @ v[ix.p] + M[ix.pa] @ v[ix.a]  # p1 = dT/dq1dot
-        u = np.linalg.solve(M[ix.pp], momentum)
+        u = solve_small(M[ix.pp], momentum)
         return u, 0.5 * momentum @ u + pin.computePotentialEnergy(system.model, system.data, qp)
 
     def energy_deficit(self, q: np.ndarray, v: np.ndarray) -> float | np.ndarray:
@@ -310,9 +318,9 @@ class EnergyShapingReference(Reference):
                              "coupling to the passive ones at center; nothing to pump with")
         return total
 
-    def _position(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    def _position(self, q: np.ndarray, v: np.ndarray, M: np.ndarray | None = None) -> np.ndarray:
         """q2d at one state."""
-        u, locked = self._locked(q, v)
+        u, locked = self._locked(q, v, M)
         deficit = (self.goal_energy - locked) / self.energy_range
         drive = self.pumping_direction(q) @ u / self.w0 + self.nudge
         return self.center + self._scaled_alpha * np.arctan(self.gain * deficit * drive)
@@ -322,13 +330,14 @@ class EnergyShapingReference(Reference):
         state["_batch"] = None  # a ModelPool does not pickle; rebuilt on demand
         return state
 
-    def _positions(self, Q: np.ndarray, V: np.ndarray) -> np.ndarray:
+    def _positions(self, Q: np.ndarray, V: np.ndarray, M: np.ndarray | None = None) -> np.ndarray:
         """q2d at a stack of states (N, n): the same equations as
-        :meth:`_position`, with M and phi from batched RNEA."""
+        :meth:`_position`, with M (when not given) and phi from batched RNEA."""
         system, ix = self.system, self.system.blocks
         if self._batch is None:
             self._batch = BatchDynamics(system)
-        M = self._batch.mass_matrices(Q)
+        if M is None:
+            M = self._batch.mass_matrices(Q)
         momentum = matvec(M[ix.pp], V[ix.p]) + matvec(M[ix.pa], V[ix.a])
         u = solve_small(M[ix.pp], momentum)
         potential = np.array([pin.computePotentialEnergy(system.model, system.data, system.to_pinocchio(q))
@@ -352,9 +361,12 @@ class EnergyShapingReference(Reference):
         return np.where(defined[:, None, None], ratio / self._rest_norm, self._rest)
 
     def __call__(self, t, q, v):
+        return self.evaluate(t, q, v, None)
+
+    def evaluate(self, t, q, v, M):
         if q.ndim == 2:
-            return self._positions(q, v), self._zeros, self._zeros
-        return self._position(q, v), self._zeros, self._zeros
+            return self._positions(q, v, M), self._zeros, self._zeros
+        return self._position(q, v, M), self._zeros, self._zeros
 
     def __repr__(self) -> str:
         return (f"EnergyShapingReference(alpha={self.alpha.tolist()}, gain={self.gain:g}, "

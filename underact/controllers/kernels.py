@@ -1,0 +1,291 @@
+"""Compiled kernels of the control laws, one state at a time (numba).
+
+On a 2-link robot a numpy operation costs 0.3-0.8 us whatever its size,
+about as much as a whole Pinocchio CRBA, and a control law written in numpy
+needs fifteen of them. These kernels run the same equations in compiled
+loops instead: one call per control step, reading M and b (from Pinocchio)
+and writing into buffers the controller allocated at construction.
+
+Each law has a per-state kernel (``*_torque``) and a batched one
+(``*_torques``) that loops the per-state kernel over the rows of stacked
+states, so the single-state and batched paths run the same code. Index
+arguments (``passive``, ``active``, ``output``) are integer arrays of joint
+indices in minimal coordinates; ``wrap`` flags the entries that are angles,
+whose errors are wrapped to [-pi, pi).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = [
+    "wrap_angle",
+    "outer_loop_command",
+    "collocated_torque",
+    "collocated_control",
+    "collocated_controls",
+    "noncollocated_torque",
+    "noncollocated_control",
+    "noncollocated_controls",
+    "lqr_torque",
+    "lqr_torques",
+    "lqr_cost",
+    "lqr_costs",
+    "saturate",
+]
+
+TWO_PI = 2.0 * np.pi
+
+
+@njit(cache=True)
+def wrap_angle(x: float) -> float:
+    """x wrapped to [-pi, pi) (floored modulo, as numpy's ``remainder``)."""
+    return (x + np.pi) % TWO_PI - np.pi
+
+
+@njit(cache=True)
+def outer_loop_command(q, v, ref_q, ref_v, ref_a, kp, kd, output, wrap, tracking, out):
+    """Commanded acceleration of the output joints into ``out``.
+
+    ``tracking``: ``qdd_d + kd (qd_d - qd) + kp (q_d - q)``, eqs. (15)/(38);
+    otherwise the realizable ``kp (q_d - q) - kd qd``, eqs. (55)/(56).
+    """
+    for i in range(output.size):
+        j = output[i]
+        error = ref_q[i] - q[j]
+        if wrap[i]:
+            error = wrap_angle(error)
+        command = kp[i] * error - kd[i] * v[j]
+        if tracking:
+            command += ref_a[i] + kd[i] * ref_v[i]
+        out[i] = command
+
+
+@njit(cache=True)
+def _cholesky_in_place(A):
+    """Lower Cholesky factor of the SPD matrix A, overwriting its lower triangle."""
+    k = A.shape[0]
+    for j in range(k):
+        s = A[j, j]
+        for p in range(j):
+            s -= A[j, p] * A[j, p]
+        A[j, j] = np.sqrt(s)
+        for i in range(j + 1, k):
+            s = A[i, j]
+            for p in range(j):
+                s -= A[i, p] * A[j, p]
+            A[i, j] = s / A[j, j]
+
+
+@njit(cache=True)
+def _cholesky_solve_in_place(L, x):
+    """x <- A^-1 x with L the factor from :func:`_cholesky_in_place`."""
+    k = L.shape[0]
+    for i in range(k):
+        s = x[i]
+        for p in range(i):
+            s -= L[i, p] * x[p]
+        x[i] = s / L[i, i]
+    for i in range(k - 1, -1, -1):
+        s = x[i]
+        for p in range(i + 1, k):
+            s -= L[p, i] * x[p]
+        x[i] = s / L[i, i]
+
+
+@njit(cache=True)
+def collocated_torque(M, b, v2, passive, active, r, A, q1dd, tau):
+    """Collocated PFL torque, eq. (11), for the active accelerations ``v2``.
+
+    ``tau = M22bar v2 + h2bar + phi2bar`` computed as ``r2 + M21 q1dd`` with
+    ``r = M [0; v2] + b`` and ``q1dd = -M11^-1 r1`` (eq. 7): one l x l
+    Cholesky solve. ``r`` (n,), ``A`` (l, l) and ``q1dd`` (l,) are work
+    buffers; ``q1dd`` holds the passive accelerations afterwards.
+    """
+    l, m = passive.size, active.size
+    for i in range(b.size):
+        s = b[i]
+        for j in range(m):
+            s += M[i, active[j]] * v2[j]
+        r[i] = s
+    for i in range(l):
+        q1dd[i] = -r[passive[i]]
+        for j in range(i + 1):
+            A[i, j] = M[passive[i], passive[j]]
+    _cholesky_in_place(A)
+    _cholesky_solve_in_place(A, q1dd)
+    for i in range(m):
+        s = r[active[i]]
+        for j in range(l):
+            s += M[active[i], passive[j]] * q1dd[j]
+        tau[i] = s
+
+
+@njit(cache=True)
+def collocated_control(q, v, M, b, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active,
+                       r, A, q1dd, v2, tau):
+    """The outer loop on the active joints into ``v2``, then :func:`collocated_torque`."""
+    outer_loop_command(q, v, ref_q, ref_v, ref_a, kp, kd, active, wrap, tracking, v2)
+    collocated_torque(M, b, v2, passive, active, r, A, q1dd, tau)
+
+
+@njit(cache=True)
+def collocated_controls(Q, V, M, B, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active,
+                        V2, tau):
+    """:func:`collocated_control` for each row of stacked states."""
+    l = passive.size
+    r, A, q1dd = np.empty(Q.shape[1]), np.empty((l, l)), np.empty(l)
+    for k in range(Q.shape[0]):
+        collocated_control(Q[k], V[k], M[k], B[k], ref_q[k], ref_v[k], ref_a[k], kp, kd, wrap,
+                           tracking, passive, active, r, A, q1dd, V2[k], tau[k])
+
+
+@njit(cache=True)
+def noncollocated_torque(M, b, v1, passive, active, tol2, posture_accel, use_posture,
+                         gram, y, v2, tau):
+    """Non-collocated PFL torque, eqs. (31)-(35), for the passive accelerations ``v1``.
+
+    ``v2 = -M12^+ (M11 v1 + h1 + phi1)`` with ``M12^+ = M12^T G^-1`` and
+    ``G = M12 M12^T`` (eq. 31), plus, when ``use_posture``, the null-space
+    term ``(I - M12^+ M12) w`` with ``w = posture_accel``; then
+    ``tau = M21 v1 + M22 v2 + h2 + phi2``. When the smallest eigenvalue of G
+    is below ``tol2`` the pseudo-inverse is damped, ``G + tol2 I``. Returns
+    that smallest eigenvalue. ``gram`` (l, l) and ``y`` (l,) are work
+    buffers; ``v2`` (m,) holds the active accelerations afterwards.
+    """
+    l, m = passive.size, active.size
+    for i in range(l):
+        for j in range(i + 1):
+            s = 0.0
+            for k in range(m):
+                s += M[passive[i], active[k]] * M[passive[j], active[k]]
+            gram[i, j] = s
+            gram[j, i] = s
+    smallest = gram[0, 0] if l == 1 else np.linalg.eigvalsh(gram)[0]
+    if smallest < tol2:
+        for i in range(l):
+            gram[i, i] += tol2
+    _cholesky_in_place(gram)
+    for i in range(l):
+        s = b[passive[i]]
+        for j in range(l):
+            s += M[passive[i], passive[j]] * v1[j]
+        y[i] = s
+    _cholesky_solve_in_place(gram, y)
+    for k in range(m):
+        s = 0.0
+        for i in range(l):
+            s -= M[passive[i], active[k]] * y[i]
+        v2[k] = s
+    if use_posture:
+        for i in range(l):  # y <- G^-1 M12 w
+            s = 0.0
+            for k in range(m):
+                s += M[passive[i], active[k]] * posture_accel[k]
+            y[i] = s
+        _cholesky_solve_in_place(gram, y)
+        for k in range(m):
+            s = posture_accel[k]
+            for i in range(l):
+                s -= M[passive[i], active[k]] * y[i]
+            v2[k] += s
+    for i in range(m):
+        s = b[active[i]]
+        for j in range(l):
+            s += M[active[i], passive[j]] * v1[j]
+        for j in range(m):
+            s += M[active[i], active[j]] * v2[j]
+        tau[i] = s
+    return smallest
+
+
+@njit(cache=True)
+def noncollocated_control(q, v, M, b, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active,
+                          tol2, posture, posture_kp, posture_kd, posture_wrap, use_posture,
+                          gram, y, w, v1, v2, tau):
+    """The outer loop on the passive joints into ``v1``, the posture
+    acceleration ``w = posture_kp (posture - q2) - posture_kd q2dot`` (when
+    ``use_posture``), then :func:`noncollocated_torque`; returns its smallest
+    eigenvalue of M12 M12^T."""
+    outer_loop_command(q, v, ref_q, ref_v, ref_a, kp, kd, passive, wrap, tracking, v1)
+    if use_posture:  # the realizable law reads no reference derivatives: pass posture for them
+        outer_loop_command(q, v, posture, posture, posture, posture_kp, posture_kd, active,
+                           posture_wrap, False, w)
+    return noncollocated_torque(M, b, v1, passive, active, tol2, w, use_posture, gram, y, v2, tau)
+
+
+@njit(cache=True)
+def noncollocated_controls(Q, V, M, B, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active,
+                           tol2, posture, posture_kp, posture_kd, posture_wrap, use_posture,
+                           V1, smallest, tau):
+    """:func:`noncollocated_control` for each row of stacked states;
+    ``smallest`` receives each state's smallest eigenvalue of M12 M12^T."""
+    l, m = passive.size, active.size
+    gram, y, w, v2 = np.empty((l, l)), np.empty(l), np.empty(m), np.empty(m)
+    for k in range(Q.shape[0]):
+        smallest[k] = noncollocated_control(
+            Q[k], V[k], M[k], B[k], ref_q[k], ref_v[k], ref_a[k], kp, kd, wrap, tracking, passive,
+            active, tol2, posture, posture_kp, posture_kd, posture_wrap, use_posture, gram, y, w, V1[k],
+            v2, tau[k])
+
+
+@njit(cache=True)
+def lqr_torque(q, v, goal, tau_eq, K, wrap, tau):
+    """``tau = tau_eq - K (x - x_eq)`` with the angle errors wrapped; K is (m, 2n)."""
+    n = q.size
+    for i in range(tau.size):
+        s = tau_eq[i]
+        for j in range(n):
+            error = q[j] - goal[j]
+            if wrap[j]:
+                error = wrap_angle(error)
+            s -= K[i, j] * error + K[i, n + j] * v[j]
+        tau[i] = s
+
+
+@njit(cache=True)
+def lqr_torques(Q, V, goal, tau_eq, K, wrap, tau):
+    """:func:`lqr_torque` for each row of stacked states."""
+    for k in range(Q.shape[0]):
+        lqr_torque(Q[k], V[k], goal, tau_eq, K, wrap, tau[k])
+
+
+@njit(cache=True)
+def lqr_cost(q, v, goal, S, wrap, dx):
+    """The cost-to-go ``(x - x_eq)^T S (x - x_eq)``; ``dx`` (2n,) is a work buffer."""
+    n = q.size
+    for j in range(n):
+        error = q[j] - goal[j]
+        dx[j] = wrap_angle(error) if wrap[j] else error
+        dx[n + j] = v[j]
+    cost = 0.0
+    for i in range(2 * n):
+        s = 0.0
+        for j in range(2 * n):
+            s += S[i, j] * dx[j]
+        cost += dx[i] * s
+    return cost
+
+
+@njit(cache=True)
+def lqr_costs(Q, V, goal, S, wrap, cost):
+    """:func:`lqr_cost` for each row of stacked states."""
+    dx = np.empty(2 * Q.shape[1])
+    for k in range(Q.shape[0]):
+        cost[k] = lqr_cost(Q[k], V[k], goal, S, wrap, dx)
+
+
+@njit(cache=True)
+def saturate(tau, limit, peak):
+    """Clip ``tau`` to ``[-limit, limit]`` in place, raise ``peak`` to the
+    largest demand seen; returns whether any entry was clipped."""
+    clipped = False
+    for i in range(tau.size):
+        magnitude = abs(tau[i])
+        if magnitude > peak[i]:
+            peak[i] = magnitude
+        if magnitude > limit[i]:
+            tau[i] = limit[i] if tau[i] > 0 else -limit[i]
+            clipped = True
+    return clipped
