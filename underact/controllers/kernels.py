@@ -32,6 +32,8 @@ __all__ = [
     "lqr_torques",
     "lqr_cost",
     "lqr_costs",
+    "arctan_position",
+    "arctan_positions",
     "saturate",
 ]
 
@@ -231,38 +233,43 @@ def noncollocated_controls(Q, V, M, B, ref_q, ref_v, ref_a, kp, kd, wrap, tracki
 
 
 @njit(cache=True)
-def lqr_torque(q, v, goal, tau_eq, K, wrap, tau):
-    """``tau = tau_eq - K (x - x_eq)`` with the angle errors wrapped; K is (m, 2n)."""
+def _state_error(q, v, goal, wrap, dx):
+    """dx <- (q - q_eq, v) with the angle errors wrapped."""
     n = q.size
+    for j in range(n):
+        error = q[j] - goal[j]
+        dx[j] = wrap_angle(error) if wrap[j] else error
+        dx[n + j] = v[j]
+
+
+@njit(cache=True)
+def lqr_torque(q, v, goal, tau_eq, K, wrap, dx, tau):
+    """``tau = tau_eq - K (x - x_eq)`` with the angle errors wrapped; K is
+    (m, 2n), ``dx`` (2n,) a work buffer."""
+    _state_error(q, v, goal, wrap, dx)
     for i in range(tau.size):
         s = tau_eq[i]
-        for j in range(n):
-            error = q[j] - goal[j]
-            if wrap[j]:
-                error = wrap_angle(error)
-            s -= K[i, j] * error + K[i, n + j] * v[j]
+        for j in range(dx.size):
+            s -= K[i, j] * dx[j]
         tau[i] = s
 
 
 @njit(cache=True)
 def lqr_torques(Q, V, goal, tau_eq, K, wrap, tau):
     """:func:`lqr_torque` for each row of stacked states."""
+    dx = np.empty(2 * Q.shape[1])
     for k in range(Q.shape[0]):
-        lqr_torque(Q[k], V[k], goal, tau_eq, K, wrap, tau[k])
+        lqr_torque(Q[k], V[k], goal, tau_eq, K, wrap, dx, tau[k])
 
 
 @njit(cache=True)
 def lqr_cost(q, v, goal, S, wrap, dx):
     """The cost-to-go ``(x - x_eq)^T S (x - x_eq)``; ``dx`` (2n,) is a work buffer."""
-    n = q.size
-    for j in range(n):
-        error = q[j] - goal[j]
-        dx[j] = wrap_angle(error) if wrap[j] else error
-        dx[n + j] = v[j]
+    _state_error(q, v, goal, wrap, dx)
     cost = 0.0
-    for i in range(2 * n):
+    for i in range(dx.size):
         s = 0.0
-        for j in range(2 * n):
+        for j in range(dx.size):
             s += S[i, j] * dx[j]
         cost += dx[i] * s
     return cost
@@ -274,6 +281,23 @@ def lqr_costs(Q, V, goal, S, wrap, cost):
     dx = np.empty(2 * Q.shape[1])
     for k in range(Q.shape[0]):
         cost[k] = lqr_cost(Q[k], V[k], goal, S, wrap, dx)
+
+
+@njit(cache=True)
+def arctan_position(v, passive, driver, gain, scaled_alpha, out):
+    """The swing-up reference (53), ``q2d = 2 alpha / pi * atan(gain * driver q1dot)``."""
+    for i in range(out.size):
+        drive = 0.0
+        for j in range(passive.size):
+            drive += driver[i, j] * v[passive[j]]
+        out[i] = scaled_alpha[i] * np.arctan(gain * drive)
+
+
+@njit(cache=True)
+def arctan_positions(V, passive, driver, gain, scaled_alpha, out):
+    """:func:`arctan_position` for each row of stacked velocities."""
+    for k in range(V.shape[0]):
+        arctan_position(V[k], passive, driver, gain, scaled_alpha, out[k])
 
 
 @njit(cache=True)

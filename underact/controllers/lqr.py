@@ -92,7 +92,7 @@ class LQR(Controller):
         """tau_eq - K (x - x_eq) for one state or a stack (needs no dynamics terms)."""
         tau = np.empty(q.shape[:-1] + (self.system.n_active,))
         if q.ndim == 1:
-            lqr_torque(q, v, self.goal, self.tau_eq, self.K, self._wrap, tau)
+            lqr_torque(q, v, self.goal, self.tau_eq, self.K, self._wrap, self._dx, tau)
         else:
             lqr_torques(q, v, self.goal, self.tau_eq, self.K, self._wrap, tau)
         return tau

@@ -20,6 +20,7 @@ import pinocchio as pin
 from ..dynamics import BatchDynamics, matvec, solve_small
 from ..exceptions import InputError
 from ..system import System
+from .kernels import arctan_position, arctan_positions
 
 __all__ = [
     "Reference",
@@ -118,15 +119,15 @@ class ArctanReference(Reference):
         self.alpha = as_gain(alpha, system.n_active, "alpha")
         self.gain = float(gain)
         self.driver = _driver_matrix(system, driver)
-        self._driver_T = self.driver.T  # (l, m): drive = q1dot @ driver^T, one state or a stack
         self.size = system.n_active
         self._zeros = np.zeros(self.size)
         self._scaled_alpha = 2.0 / np.pi * self.alpha
 
     def __call__(self, t, q, v):
-        # v is one state (n,) or a stack (N, n): drive is (m,) or (N, m)
-        drive = v[self.system.blocks.p] @ self._driver_T
-        return self._scaled_alpha * np.arctan(self.gain * drive), self._zeros, self._zeros
+        position = np.empty(v.shape[:-1] + (self.size,))
+        kernel = arctan_position if v.ndim == 1 else arctan_positions
+        kernel(v, self.system.passive_index, self.driver, self.gain, self._scaled_alpha, position)
+        return position, self._zeros, self._zeros
 
     def __repr__(self) -> str:
         return f"ArctanReference(alpha={self.alpha.tolist()}, gain={self.gain:g})"

@@ -65,13 +65,15 @@ class Supervisor(Controller):
 
     def next_balancing(self, cost, balancing):
         """Whether to balance next, from the cost-to-go and whether balancing now
-        (scalars or arrays, one per state): enter below ``threshold``, leave
-        above ``exit_threshold``."""
+        (Python scalars, or arrays with one entry per state): enter below
+        ``threshold``, leave above ``exit_threshold``."""
+        if isinstance(balancing, bool):  # one state: no numpy call on the hot path
+            return cost <= self.exit_threshold if balancing else cost < self.threshold
         return np.where(balancing, cost <= self.exit_threshold, cost < self.threshold)
 
     def compute(self, t, q, v):
         balancing = self.mode == "balance"
-        if bool(self.next_balancing(self.balance.cost_to_go(q, v), balancing)) != balancing:
+        if self.next_balancing(self.balance.cost_to_go(q, v), balancing) != balancing:
             self.mode = "swing-up" if balancing else "balance"
             self.switch_times.append(float(t))
         active = self.balance if self.mode == "balance" else self.swing_up
