@@ -111,6 +111,30 @@ def test_pumping_direction_follows_the_gravity_coupling(acrobot, pendubot):
     assert pendubot_reference.pumping_direction(np.array([np.pi / 2, elbow + 2.0]))[0, 0] > 0
 
 
+def test_energy_shaping_reference_equals_its_closed_form_on_the_acrobot(acrobot, rng):
+    """With q2 at center = 0 both phi1 and phi2 of the Acrobot are multiples
+    of cos q1, so D = +1 and the reference is
+    ``2 alpha / pi * atan(gain * e * (u / w0 + nudge))``, with u = p1 / M11
+    and e the missing locked energy, all from system.dynamics here; one
+    state, a state given M, and a stack alike."""
+    goal, hanging = acrobot.upright_configuration(), acrobot.hanging_configuration()
+    alpha, gain, nudge = 1.1, 7.0, 0.03
+    reference = ua.EnergyShapingReference(acrobot, alpha, goal, gain=gain, nudge=nudge)
+    w0 = np.sqrt(acrobot.gravity / 1.0)  # L: the COM radius, (m1 lc1 + m2 (l1 + lc2)) / (m1 + m2) = 1 m
+    E_goal, E_low = acrobot.potential_energy(goal), acrobot.potential_energy(hanging)
+    Q, V = rng.uniform(-np.pi, np.pi, (6, 2)), rng.uniform(-3.0, 3.0, (6, 2))
+    expected = []
+    for q, v in zip(Q, V):
+        M = acrobot.dynamics(q, v).M
+        momentum = M[0] @ v
+        u = momentum / M[0, 0]
+        deficit = (E_goal - 0.5 * momentum * u - acrobot.potential_energy(q)) / (E_goal - E_low)
+        expected.append(2 * alpha / np.pi * np.arctan(gain * deficit * (u / w0 + nudge)))
+        np.testing.assert_allclose(reference(0.0, q, v)[0], [expected[-1]], rtol=1e-10)
+        np.testing.assert_allclose(reference.evaluate(0.0, q, v, M)[0], [expected[-1]], rtol=1e-10)
+    np.testing.assert_allclose(reference(0.0, Q, V)[0][:, 0], expected, rtol=1e-10)
+
+
 def test_zero_dynamics_energy_is_conserved_on_the_manifold(acrobot):
     """H of HomoclinicReference is the first integral of (57): constant while
     (56) holds the shoulder at pi/2, and 0 at the saddle."""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from .exceptions import InputError, SimulationError
 from .system import System
@@ -66,6 +67,7 @@ def simulate(
     saturated = np.zeros(steps + 1, dtype=bool)
     h = dt / substeps
     tau = np.zeros(m)
+    stages = tuple(np.empty(n) for _ in range(6))  # the RK4 stages' states, reused every step
     bar = _progress_bar(steps, progress)
     for k in range(steps + 1):
         t = k * dt
@@ -81,8 +83,8 @@ def simulate(
         if k == steps:
             break
         for _ in range(substeps):
-            q, v = _rk4_step(system, q, v, tau, h)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            q, v, finite = _rk4_step(system, q, v, tau, h, stages)
+        if not finite:
             raise SimulationError(
                 f"the state became non-finite at t = {t + dt:.6g} s (last finite state at "
                 f"t = {t:.6g} s: q = {q_out[k].tolist()}, v = {v_out[k].tolist()}, "
@@ -98,31 +100,65 @@ def simulate(
 
 def _control(controller, t: float, q: np.ndarray, v: np.ndarray, m: int) -> np.ndarray:
     try:
-        tau = np.array(controller(t, q, v), dtype=float).reshape(-1)
+        tau = np.asarray(controller(t, q, v), dtype=float).reshape(-1)
     except (TypeError, ValueError) as err:
         raise InputError(f"controller {controller!r} did not return torques at t = {t:.6g} s: {err}") from None
     if tau.shape != (m,):
         raise InputError(f"controller {controller!r} returned {tau.shape[0]} torques, expected {m}")
-    if not np.all(np.isfinite(tau)):
+    if not all_finite(tau):
         raise SimulationError(f"the controller returned a non-finite torque {tau.tolist()} at t = {t:.6g} s "
                               f"(q = {q.tolist()}, v = {v.tolist()})")
     return tau
 
 
-def _rk4_step(system: System, q, v, tau, h):
-    """One classical Runge-Kutta step of (q, v)' = (v, qdd(q, v, tau))."""
+def _rk4_step(system: System, q, v, tau, h, stages):
+    """One classical Runge-Kutta step of (q, v)' = (v, qdd(q, v, tau)):
+    the next (q, v) as new arrays, and whether they are finite. ``stages``
+    holds six work buffers (n,)."""
     acc = system.accelerations
     to_pin = system.to_pinocchio
+    q2, v2, q3, v3, q4, v4 = stages
     a1 = acc(to_pin(q), v, tau)
-    q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
+    rk4_stage(q, v, v, a1, 0.5 * h, q2, v2)
     a2 = acc(to_pin(q2), v2, tau)
-    q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
+    rk4_stage(q, v, v2, a2, 0.5 * h, q3, v3)
     a3 = acc(to_pin(q3), v3, tau)
-    q4, v4 = q + h * v3, v + h * a3
+    rk4_stage(q, v, v3, a3, h, q4, v4)
     a4 = acc(to_pin(q4), v4, tau)
-    q_next = q + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
-    v_next = v + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-    return q_next, v_next
+    q_next, v_next = np.empty_like(q), np.empty_like(v)
+    finite = rk4_combine(q, v, v2, v3, v4, a1, a2, a3, a4, h, q_next, v_next)
+    return q_next, v_next, finite
+
+
+@njit(cache=True)
+def rk4_stage(q, v, dq, dv, c, q_out, v_out):
+    """An RK4 stage's state: ``q_out = q + c dq``, ``v_out = v + c dv``
+    (one state (n,), or a stack raveled to 1-D)."""
+    for i in range(q.size):
+        q_out[i] = q[i] + c * dq[i]
+        v_out[i] = v[i] + c * dv[i]
+
+
+@njit(cache=True)
+def rk4_combine(q, v, v2, v3, v4, a1, a2, a3, a4, h, q_out, v_out):
+    """The RK4 update from the four stages' derivatives (v_k, a_k); returns
+    whether every entry of the result is finite."""
+    w = h / 6.0
+    finite = True
+    for i in range(q.size):
+        q_out[i] = q[i] + w * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i])
+        v_out[i] = v[i] + w * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i])
+        finite &= np.isfinite(q_out[i]) and np.isfinite(v_out[i])
+    return finite
+
+
+@njit(cache=True)
+def all_finite(x):
+    """Whether every entry of the 1-D array x is finite."""
+    for value in x:
+        if not np.isfinite(value):
+            return False
+    return True
 
 
 def _check_steps(duration, dt, control_dt, substeps) -> tuple[float, int, int]:

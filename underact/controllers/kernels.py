@@ -34,6 +34,10 @@ __all__ = [
     "lqr_costs",
     "arctan_position",
     "arctan_positions",
+    "locked_velocity",
+    "gravity_ratio",
+    "energy_shaping_position",
+    "energy_shaping_positions",
     "saturate",
 ]
 
@@ -298,6 +302,91 @@ def arctan_positions(V, passive, driver, gain, scaled_alpha, out):
     """:func:`arctan_position` for each row of stacked velocities."""
     for k in range(V.shape[0]):
         arctan_position(V[k], passive, driver, gain, scaled_alpha, out[k])
+
+
+@njit(cache=True)
+def locked_velocity(M, v, passive, A, momentum, u):
+    """The passive momentum ``p1 = M11 q1dot + M12 q2dot`` into ``momentum``
+    and the locked velocity ``u = M11^-1 p1`` into ``u``; returns the locked
+    kinetic energy ``1/2 p1^T u``. ``A`` (l, l) is a work buffer."""
+    l = passive.size
+    for i in range(l):
+        s = 0.0
+        for j in range(v.size):
+            s += M[passive[i], j] * v[j]
+        momentum[i] = s
+        u[i] = s
+        for j in range(i + 1):
+            A[i, j] = M[passive[i], passive[j]]
+    _cholesky_in_place(A)
+    _cholesky_solve_in_place(A, u)
+    kinetic = 0.0
+    for i in range(l):
+        kinetic += 0.5 * momentum[i] * u[i]
+    return kinetic
+
+
+@njit(cache=True)
+def gravity_ratio(M, phi, passive, active, A, psi, ratio):
+    """``ratio = -phi2bar psi^T / |psi|^2`` (m, l) with ``psi = M11^-1 phi1``
+    and ``phi2bar = phi2 - M21 psi`` (eq. 8); returns ``|psi|^2`` (the ratio
+    is 0/0 where it vanishes, and left unset at exactly 0)."""
+    l, m = passive.size, active.size
+    for i in range(l):
+        psi[i] = phi[passive[i]]
+        for j in range(i + 1):
+            A[i, j] = M[passive[i], passive[j]]
+    _cholesky_in_place(A)
+    _cholesky_solve_in_place(A, psi)
+    size = 0.0
+    for i in range(l):
+        size += psi[i] * psi[i]
+    if size > 0.0:
+        for i in range(m):
+            phi2bar = phi[active[i]]
+            for j in range(l):
+                phi2bar -= M[active[i], passive[j]] * psi[j]
+            for j in range(l):
+                ratio[i, j] = -phi2bar * psi[j] / size
+    return size
+
+
+@njit(cache=True)
+def energy_shaping_position(v, M, potential, M_centred, phi_centred, passive, active, goal_energy,
+                            energy_range, rest, rest_norm, undefined_below, w0, gain, nudge, center,
+                            scaled_alpha, A, momentum, u, psi, D, out):
+    """The energy-shaping swing-up reference,
+    ``q2d = center + scaled_alpha * atan(gain * e * (D u / w0 + nudge))``.
+
+    ``e = (goal_energy - E_lock) / energy_range`` with ``E_lock`` the locked
+    energy (:func:`locked_velocity` plus ``potential``); the pumping
+    direction D is the :func:`gravity_ratio` of ``M_centred`` and
+    ``phi_centred`` (the active joints at ``center``) over ``rest_norm``,
+    or ``rest`` where ``|psi|^2 < undefined_below``. ``A``, ``momentum``,
+    ``u``, ``psi`` and ``D`` are work buffers.
+    """
+    kinetic = locked_velocity(M, v, passive, A, momentum, u)
+    deficit = (goal_energy - kinetic - potential) / energy_range
+    size = gravity_ratio(M_centred, phi_centred, passive, active, A, psi, D)
+    for i in range(active.size):
+        drive = nudge
+        for j in range(passive.size):
+            direction = rest[i, j] if size < undefined_below else D[i, j] / rest_norm
+            drive += direction * u[j] / w0
+        out[i] = center[i] + scaled_alpha[i] * np.arctan(gain * deficit * drive)
+
+
+@njit(cache=True)
+def energy_shaping_positions(V, M, potential, M_centred, phi_centred, passive, active, goal_energy,
+                             energy_range, rest, rest_norm, undefined_below, w0, gain, nudge, center,
+                             scaled_alpha, out):
+    """:func:`energy_shaping_position` for each row of stacked states."""
+    l, m = passive.size, active.size
+    A, momentum, u, psi, D = np.empty((l, l)), np.empty(l), np.empty(l), np.empty(l), np.empty((m, l))
+    for k in range(V.shape[0]):
+        energy_shaping_position(V[k], M[k], potential[k], M_centred[k], phi_centred[k], passive, active,
+                                goal_energy, energy_range, rest, rest_norm, undefined_below, w0, gain,
+                                nudge, center, scaled_alpha, A, momentum, u, psi, D, out[k])
 
 
 @njit(cache=True)

@@ -20,7 +20,8 @@ import pinocchio as pin
 from ..dynamics import BatchDynamics, matvec, solve_small
 from ..exceptions import InputError
 from ..system import System
-from .kernels import arctan_position, arctan_positions
+from .kernels import (arctan_position, arctan_positions, energy_shaping_position, energy_shaping_positions,
+                      gravity_ratio, locked_velocity)
 
 __all__ = [
     "Reference",
@@ -253,29 +254,51 @@ class EnergyShapingReference(Reference):
                 f"{system.source}: the goal's potential energy is not above that of the passive "
                 f"joints hanging at center = {self.center.tolist()}, so there is no energy to pump"
             )
+        self._centred = self.goal.copy()  # q with the active joints at center
+        self._centred[system.active_index] = self.center
         self._rest = self._rest_ratio()
         self._rest_norm = float(np.linalg.norm(self._rest))
         self._rest = self._rest / self._rest_norm
         self.size = system.n_active
         self._zeros = np.zeros(self.size)
         self._scaled_alpha = 2.0 / np.pi * self.alpha
+        self._constants = (system.passive_index, system.active_index, self.goal_energy, self.energy_range,
+                           self._rest, self._rest_norm, self._undefined_below, self.w0, self.gain,
+                           self.nudge, self.center, self._scaled_alpha)
+        self._single_work = self._work()
         self._batch: BatchDynamics | None = None  # built on the first batched call
 
-    def _locked(self, q: np.ndarray, v: np.ndarray, M: np.ndarray | None = None) -> tuple[np.ndarray, float]:
-        """Locked velocity u = M11^-1 p1 and locked energy E_lock at one state
-        (M, the mass matrix at q, is computed when not given)."""
-        system, ix = self.system, self.system.blocks
+    @property
+    def _undefined_below(self) -> float:
+        """|psi|^2 below which the gravity ratio counts as 0/0."""
+        return 1e-12 * self.w0**4
+
+    def _work(self) -> tuple[np.ndarray, ...]:
+        """Work buffers of the kernels: A (l, l), momentum, u, psi (l,), D (m, l)."""
+        l, m = self.system.n_passive, self.system.n_active
+        return np.empty((l, l)), np.empty(l), np.empty(l), np.empty(l), np.empty((m, l))
+
+    def _centred_terms(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """M and phi at ``q`` with the active joints at ``center``."""
+        system = self.system
+        self._centred[system.blocks.p] = q[system.blocks.p]
+        qp = system.to_pinocchio(self._centred)
+        return (pin.crba(system.model, system.data, qp),
+                pin.computeGeneralizedGravity(system.model, system.data, qp))
+
+    def _locked(self, q: np.ndarray, v: np.ndarray, work: tuple) -> tuple[np.ndarray, float]:
+        """Locked velocity u = M11^-1 p1 and locked energy E_lock at one state."""
+        system = self.system
         qp = system.to_pinocchio(q)
-        if M is None:
-            M = pin.crba(system.model, system.data, qp)
-        momentum = M[ix.pp] @ v[ix.p] + M[ix.pa] @ v[ix.a]  # p1 = dT/dq1dot
-        u = solve_small(M[ix.pp], momentum)
-        return u, 0.5 * momentum @ u + pin.computePotentialEnergy(system.model, system.data, qp)
+        A, momentum, u = work[:3]
+        kinetic = locked_velocity(pin.crba(system.model, system.data, qp), v, system.passive_index, A, momentum, u)
+        return u, kinetic + pin.computePotentialEnergy(system.model, system.data, qp)
 
     def energy_deficit(self, q: np.ndarray, v: np.ndarray) -> float | np.ndarray:
         """(E_goal - E_lock) / (E_goal - E_low): 1 with the passive joints
         hanging still below ``center``, 0 at the goal energy."""
-        locked = _rows(lambda qi, vi: np.float64(self._locked(qi, vi)[1]), q, v)
+        work = self._work()
+        locked = _rows(lambda qi, vi: np.float64(self._locked(qi, vi, work)[1]), q, v)
         return (self.goal_energy - locked) / self.energy_range
 
     def pumping_direction(self, q: np.ndarray) -> np.ndarray:
@@ -293,18 +316,10 @@ class EnergyShapingReference(Reference):
     def _gravity_ratio(self, q: np.ndarray) -> np.ndarray | None:
         """-phi2bar psi^T / |psi|^2 at ``q`` with the active joints at
         ``center``; None where psi vanishes (the ratio is then 0/0)."""
-        system, ix = self.system, self.system.blocks
-        centred = np.array(q, dtype=float)
-        centred[ix.a] = self.center
-        qp = system.to_pinocchio(centred)
-        M = pin.crba(system.model, system.data, qp)
-        phi = pin.computeGeneralizedGravity(system.model, system.data, qp)
-        psi = np.linalg.solve(M[ix.pp], phi[ix.p])  # -du/dt from gravity
-        phi2bar = phi[ix.a] - M[ix.ap] @ psi  # eq. (8)
-        size = psi @ psi
-        if size < 1e-12 * self.w0**4:
-            return None
-        return -np.outer(phi2bar, psi) / size
+        A, _, _, psi, ratio = self._work()
+        size = gravity_ratio(*self._centred_terms(q), self.system.passive_index, self.system.active_index,
+                             A, psi, ratio)
+        return None if size < self._undefined_below else ratio
 
     def _rest_ratio(self) -> np.ndarray:
         """The gravity ratio just off the pumping configuration, where it is 0/0."""
@@ -319,47 +334,42 @@ class EnergyShapingReference(Reference):
                              "coupling to the passive ones at center; nothing to pump with")
         return total
 
-    def _position(self, q: np.ndarray, v: np.ndarray, M: np.ndarray | None = None) -> np.ndarray:
-        """q2d at one state."""
-        u, locked = self._locked(q, v, M)
-        deficit = (self.goal_energy - locked) / self.energy_range
-        drive = self.pumping_direction(q) @ u / self.w0 + self.nudge
-        return self.center + self._scaled_alpha * np.arctan(self.gain * deficit * drive)
+    def _position(self, q: np.ndarray, v: np.ndarray, M: np.ndarray | None) -> np.ndarray:
+        """q2d at one state (M, the mass matrix at q, is computed when not given)."""
+        system = self.system
+        qp = system.to_pinocchio(q)
+        if M is None:
+            M = pin.crba(system.model, system.data, qp)
+        potential = pin.computePotentialEnergy(system.model, system.data, qp)
+        position = np.empty(self.size)
+        energy_shaping_position(v, M, potential, *self._centred_terms(q), *self._constants,
+                                *self._single_work, position)
+        return position
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
         state["_batch"] = None  # a ModelPool does not pickle; rebuilt on demand
         return state
 
-    def _positions(self, Q: np.ndarray, V: np.ndarray, M: np.ndarray | None = None) -> np.ndarray:
-        """q2d at a stack of states (N, n): the same equations as
-        :meth:`_position`, with M (when not given) and phi from batched RNEA."""
+    def _positions(self, Q: np.ndarray, V: np.ndarray, M: np.ndarray | None) -> np.ndarray:
+        """q2d at a stack of states (N, n): the same kernel as :meth:`_position`,
+        with M (when not given) and phi from batched RNEA."""
         system, ix = self.system, self.system.blocks
         if self._batch is None:
             self._batch = BatchDynamics(system)
+        batch = self._batch
+        Qp = batch.configurations(Q)
         if M is None:
-            M = self._batch.mass_matrices(Q)
-        momentum = matvec(M[ix.pp], V[ix.p]) + matvec(M[ix.pa], V[ix.a])
-        u = solve_small(M[ix.pp], momentum)
-        potential = np.array([pin.computePotentialEnergy(system.model, system.data, system.to_pinocchio(q))
-                              for q in Q])
-        deficit = (self.goal_energy - 0.5 * np.sum(momentum * u, axis=-1) - potential) / self.energy_range
-        drive = matvec(self._pumping_directions(Q), u) / self.w0 + self.nudge
-        return self.center + self._scaled_alpha * np.arctan(self.gain * deficit[:, None] * drive)
-
-    def _pumping_directions(self, Q: np.ndarray) -> np.ndarray:
-        """:meth:`pumping_direction` at a stack of configurations (N, m, l)."""
-        ix = self.system.blocks
+            M = batch.mass_matrices(Q, Qp)
+        # Pinocchio has no batched potential energy: one call per state
+        potential = np.array([pin.computePotentialEnergy(system.model, system.data, qp) for qp in Qp])
         centred = Q.copy()
         centred[ix.a] = self.center
-        M = self._batch.mass_matrices(centred)
-        phi = self._batch.gravity(centred)
-        psi = solve_small(M[ix.pp], phi[ix.p])
-        phi2bar = phi[ix.a] - matvec(M[ix.ap], psi)
-        size = np.sum(psi * psi, axis=-1)
-        defined = size >= 1e-12 * self.w0**4
-        ratio = -phi2bar[:, :, None] * psi[:, None, :] / np.where(defined, size, 1.0)[:, None, None]
-        return np.where(defined[:, None, None], ratio / self._rest_norm, self._rest)
+        Qc = batch.configurations(centred)
+        position = np.empty((len(Q), self.size))
+        energy_shaping_positions(V, M, potential, batch.mass_matrices(centred, Qc), batch.gravity(centred, Qc),
+                                 *self._constants, position)
+        return position
 
     def __call__(self, t, q, v):
         return self.evaluate(t, q, v, None)
