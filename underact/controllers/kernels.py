@@ -101,6 +101,16 @@ def _cholesky_solve_in_place(L, x):
 
 
 @njit(cache=True)
+def _solve_passive_block(M, passive, A, x):
+    """x <- M11^-1 x, with ``A`` (l, l) a work buffer for the factor of M11."""
+    for i in range(passive.size):
+        for j in range(i + 1):
+            A[i, j] = M[passive[i], passive[j]]
+    _cholesky_in_place(A)
+    _cholesky_solve_in_place(A, x)
+
+
+@njit(cache=True)
 def collocated_torque(M, b, v2, passive, active, r, A, q1dd, tau):
     """Collocated PFL torque, eq. (11), for the active accelerations ``v2``.
 
@@ -117,10 +127,7 @@ def collocated_torque(M, b, v2, passive, active, r, A, q1dd, tau):
         r[i] = s
     for i in range(l):
         q1dd[i] = -r[passive[i]]
-        for j in range(i + 1):
-            A[i, j] = M[passive[i], passive[j]]
-    _cholesky_in_place(A)
-    _cholesky_solve_in_place(A, q1dd)
+    _solve_passive_block(M, passive, A, q1dd)
     for i in range(m):
         s = r[active[i]]
         for j in range(l):
@@ -316,10 +323,7 @@ def locked_velocity(M, v, passive, A, momentum, u):
             s += M[passive[i], j] * v[j]
         momentum[i] = s
         u[i] = s
-        for j in range(i + 1):
-            A[i, j] = M[passive[i], passive[j]]
-    _cholesky_in_place(A)
-    _cholesky_solve_in_place(A, u)
+    _solve_passive_block(M, passive, A, u)
     kinetic = 0.0
     for i in range(l):
         kinetic += 0.5 * momentum[i] * u[i]
@@ -334,10 +338,7 @@ def gravity_ratio(M, phi, passive, active, A, psi, ratio):
     l, m = passive.size, active.size
     for i in range(l):
         psi[i] = phi[passive[i]]
-        for j in range(i + 1):
-            A[i, j] = M[passive[i], passive[j]]
-    _cholesky_in_place(A)
-    _cholesky_solve_in_place(A, psi)
+    _solve_passive_block(M, passive, A, psi)
     size = 0.0
     for i in range(l):
         size += psi[i] * psi[i]
