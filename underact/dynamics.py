@@ -232,26 +232,37 @@ class BatchDynamics:
     def bias(self, Q: np.ndarray, V: np.ndarray, Qp: np.ndarray | None = None) -> np.ndarray:
         """h + phi for every state (N, n), viscous damping included."""
         Qp = self.configurations(Q) if Qp is None else Qp
-        b = self._rnea(Qp, V, np.zeros_like(V))
+        return self._damped_bias(self._rnea(Qp, V, np.zeros_like(V)), V)
+
+    def _damped_bias(self, b: np.ndarray, V: np.ndarray) -> np.ndarray:
         if self.system._damped:
             b += self.system.damping * V
         return b
 
-    def mass_matrices(self, Q: np.ndarray, Qp: np.ndarray | None = None) -> np.ndarray:
-        """M(q) for every state (N, n, n), column by column from RNEA."""
-        Qp = self.configurations(Q) if Qp is None else Qp
-        N, n = Q.shape
-        zeros = np.zeros((N, n))
-        g = self._rnea(Qp, zeros, zeros)
+    def _mass_and_base(self, Qp: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """M column by column, ``M e_j = rnea(q, v, e_j) - rnea(q, v, 0)``
+        (RNEA is affine in the acceleration), and that ``rnea(q, v, 0)``:
+        n + 1 batched calls for both."""
+        N, n = V.shape
+        base = self._rnea(Qp, V, np.zeros_like(V))
         M = np.empty((N, n, n))
         unit = np.zeros((N, n))
         for j in range(n):
             unit[:, j] = 1.0
-            M[:, :, j] = self._rnea(Qp, zeros, unit) - g
+            M[:, :, j] = self._rnea(Qp, V, unit) - base
             unit[:, j] = 0.0
-        return M
+        return M, base
+
+    def mass_matrices(self, Q: np.ndarray, Qp: np.ndarray | None = None) -> np.ndarray:
+        """M(q) for every state (N, n, n), column by column from RNEA."""
+        return self.mass_matrices_and_gravity(Q, Qp)[0]
+
+    def mass_matrices_and_gravity(self, Q: np.ndarray, Qp: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """M(q) (N, n, n) and phi(q) (N, n) for every state, sharing the RNEA call at rest."""
+        Qp = self.configurations(Q) if Qp is None else Qp
+        return self._mass_and_base(Qp, np.zeros_like(Q))
 
     def terms(self, Q: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(M, h + phi) for every state: what :class:`ModelBasedController` laws take."""
-        Qp = self.configurations(Q)
-        return self.mass_matrices(Q, Qp), self.bias(Q, V, Qp)
+        M, b = self._mass_and_base(self.configurations(Q), V)
+        return M, self._damped_bias(b, V)

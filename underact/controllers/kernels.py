@@ -44,13 +44,13 @@ __all__ = [
 TWO_PI = 2.0 * np.pi
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def wrap_angle(x: float) -> float:
     """x wrapped to [-pi, pi) (floored modulo, as numpy's ``remainder``)."""
     return (x + np.pi) % TWO_PI - np.pi
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def outer_loop_command(q, v, ref_q, ref_v, ref_a, kp, kd, output, wrap, tracking, out):
     """Commanded acceleration of the output joints into ``out``.
 
@@ -68,7 +68,7 @@ def outer_loop_command(q, v, ref_q, ref_v, ref_a, kp, kd, output, wrap, tracking
         out[i] = command
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _cholesky_in_place(A):
     """Lower Cholesky factor of the SPD matrix A, overwriting its lower triangle."""
     k = A.shape[0]
@@ -84,7 +84,7 @@ def _cholesky_in_place(A):
             A[i, j] = s / A[j, j]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _cholesky_solve_in_place(L, x):
     """x <- A^-1 x with L the factor from :func:`_cholesky_in_place`."""
     k = L.shape[0]
@@ -100,7 +100,7 @@ def _cholesky_solve_in_place(L, x):
         x[i] = s / L[i, i]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _solve_passive_block(M, passive, A, x):
     """x <- M11^-1 x, with ``A`` (l, l) a work buffer for the factor of M11."""
     for i in range(passive.size):
@@ -110,7 +110,7 @@ def _solve_passive_block(M, passive, A, x):
     _cholesky_solve_in_place(A, x)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def collocated_torque(M, b, v2, passive, active, r, A, q1dd, tau):
     """Collocated PFL torque, eq. (11), for the active accelerations ``v2``.
 
@@ -135,7 +135,7 @@ def collocated_torque(M, b, v2, passive, active, r, A, q1dd, tau):
         tau[i] = s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def collocated_control(q, v, M, b, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active,
                        r, A, q1dd, v2, tau):
     """The outer loop on the active joints into ``v2``, then :func:`collocated_torque`."""
@@ -154,7 +154,7 @@ def collocated_controls(Q, V, M, B, ref_q, ref_v, ref_a, kp, kd, wrap, tracking,
                            tracking, passive, active, r, A, q1dd, V2[k], tau[k])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def noncollocated_torque(M, b, v1, passive, active, tol2, posture_accel, use_posture,
                          gram, y, v2, tau):
     """Non-collocated PFL torque, eqs. (31)-(35), for the passive accelerations ``v1``.
@@ -213,7 +213,7 @@ def noncollocated_torque(M, b, v1, passive, active, tol2, posture_accel, use_pos
     return smallest
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def noncollocated_control(q, v, M, b, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active,
                           tol2, posture, posture_kp, posture_kd, posture_wrap, use_posture,
                           gram, y, w, v1, v2, tau):
@@ -243,7 +243,7 @@ def noncollocated_controls(Q, V, M, B, ref_q, ref_v, ref_a, kp, kd, wrap, tracki
             v2, tau[k])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _state_error(q, v, goal, wrap, dx):
     """dx <- (q - q_eq, v) with the angle errors wrapped."""
     n = q.size
@@ -253,7 +253,7 @@ def _state_error(q, v, goal, wrap, dx):
         dx[n + j] = v[j]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def lqr_torque(q, v, goal, tau_eq, K, wrap, dx, tau):
     """``tau = tau_eq - K (x - x_eq)`` with the angle errors wrapped; K is
     (m, 2n), ``dx`` (2n,) a work buffer."""
@@ -273,7 +273,7 @@ def lqr_torques(Q, V, goal, tau_eq, K, wrap, tau):
         lqr_torque(Q[k], V[k], goal, tau_eq, K, wrap, dx, tau[k])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def lqr_cost(q, v, goal, S, wrap, dx):
     """The cost-to-go ``(x - x_eq)^T S (x - x_eq)``; ``dx`` (2n,) is a work buffer."""
     _state_error(q, v, goal, wrap, dx)
@@ -294,7 +294,7 @@ def lqr_costs(Q, V, goal, S, wrap, cost):
         cost[k] = lqr_cost(Q[k], V[k], goal, S, wrap, dx)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def arctan_position(v, passive, driver, gain, scaled_alpha, out):
     """The swing-up reference (53), ``q2d = 2 alpha / pi * atan(gain * driver q1dot)``."""
     for i in range(out.size):
@@ -311,7 +311,7 @@ def arctan_positions(V, passive, driver, gain, scaled_alpha, out):
         arctan_position(V[k], passive, driver, gain, scaled_alpha, out[k])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def locked_velocity(M, v, passive, A, momentum, u):
     """The passive momentum ``p1 = M11 q1dot + M12 q2dot`` into ``momentum``
     and the locked velocity ``u = M11^-1 p1`` into ``u``; returns the locked
@@ -330,7 +330,7 @@ def locked_velocity(M, v, passive, A, momentum, u):
     return kinetic
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def gravity_ratio(M, phi, passive, active, A, psi, ratio):
     """``ratio = -phi2bar psi^T / |psi|^2`` (m, l) with ``psi = M11^-1 phi1``
     and ``phi2bar = phi2 - M21 psi`` (eq. 8); returns ``|psi|^2`` (the ratio
@@ -352,7 +352,7 @@ def gravity_ratio(M, phi, passive, active, A, psi, ratio):
     return size
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def energy_shaping_position(v, M, potential, M_centred, phi_centred, passive, active, goal_energy,
                             energy_range, rest, rest_norm, undefined_below, w0, gain, nudge, center,
                             scaled_alpha, A, momentum, u, psi, D, out):
@@ -390,7 +390,7 @@ def energy_shaping_positions(V, M, potential, M_centred, phi_centred, passive, a
                                 nudge, center, scaled_alpha, A, momentum, u, psi, D, out[k])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def saturate(tau, limit, peak):
     """Clip ``tau`` to ``[-limit, limit]`` in place, raise ``peak`` to the
     largest demand seen; returns whether any entry was clipped."""

@@ -367,7 +367,7 @@ class EnergyShapingReference(Reference):
         centred[ix.a] = self.center
         Qc = batch.configurations(centred)
         position = np.empty((len(Q), self.size))
-        energy_shaping_positions(V, M, potential, batch.mass_matrices(centred, Qc), batch.gravity(centred, Qc),
+        energy_shaping_positions(V, M, potential, *batch.mass_matrices_and_gravity(centred, Qc),
                                  *self._constants, position)
         return position
 
