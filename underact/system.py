@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 import pinocchio as pin
 
 from .annotations import declared_active_joints, read_urdf, resolve_partition
@@ -207,19 +208,14 @@ class System:
     # -- pickling (process pools, Dask) ----------------------------------
 
     def __getstate__(self) -> dict:
-        # Pinocchio's Data is a workspace, and the cos/sin views alias
-        # _q_pin: pickle would copy them apart, leaving to_pinocchio writing
-        # into buffers nobody reads. Rebuild both on the other side.
+        # Pinocchio's Data is a workspace: rebuilt on the other side.
         state = self.__dict__.copy()
-        for name in ("data", "_cos_view", "_sin_view"):
-            del state[name]
+        del state["data"]
         return state
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         self.data = self.model.createData()
-        self._cos_view = self._q_pin[0::2]
-        self._sin_view = self._q_pin[1::2]
 
     # -- coordinates -----------------------------------------------------
 
@@ -241,11 +237,8 @@ class System:
         self._has_continuous = bool(cont_v)
         self._q_pin = np.zeros(self.model.nq)
         # Every joint continuous (acrobot, gymnast): Pinocchio's q is
-        # (cos q0, sin q0, cos q1, ...), so two strided views take the
-        # cosines and sines with no index arrays.
+        # (cos q0, sin q0, cos q1, ...), written by one kernel with no index arrays.
         self._all_continuous = len(cont_v) == self.n
-        self._cos_view = self._q_pin[0::2]
-        self._sin_view = self._q_pin[1::2]
 
     def to_pinocchio(self, q: np.ndarray) -> np.ndarray:
         """Pinocchio configuration (size ``model.nq``) of the angles ``q``.
@@ -258,8 +251,7 @@ class System:
             return q
         buf = self._q_pin
         if self._all_continuous:
-            np.cos(q, out=self._cos_view)
-            np.sin(q, out=self._sin_view)
+            _interleave_cos_sin(q, buf)
             return buf
         buf[self._plain_q] = q[self._plain_v]
         angles = q[self._cont_v]
@@ -539,3 +531,12 @@ def _joint_info(model: pin.Model, j: int, kind: str, passive: bool) -> JointInfo
         if np.isfinite(lo) and np.isfinite(up) and up > lo and max(abs(lo), abs(up)) < 1e10:
             lower, upper = lo, up
     return JointInfo(model.names[j], kind, passive, lower, upper, float(model.damping[iv]))
+
+
+@njit(cache=True)
+def _interleave_cos_sin(q, out):
+    """out = (cos q0, sin q0, cos q1, sin q1, ...): the Pinocchio
+    configuration of continuous joints, in one call instead of two ufuncs."""
+    for i in range(q.size):
+        out[2 * i] = np.cos(q[i])
+        out[2 * i + 1] = np.sin(q[i])
