@@ -1,9 +1,9 @@
 """Dynamics, controllers and closed-loop simulation for N states at once.
 
 Pinocchio's ``ModelPool`` with ``abaInParallel``/``rneaInParallel`` does the
-per-state work in C++ threads; the control laws run vectorized in numpy
-through each controller's shape-generic ``law`` (the same equations as the
-single-state call). States are stacked as rows: ``Q`` and ``V`` are (N, n),
+per-state work in C++ threads; each controller's ``law`` takes the stacks
+and runs its compiled kernel (:mod:`underact.controllers.kernels`) over the
+rows: the same code as the single-state call. States are stacked as rows: ``Q`` and ``V`` are (N, n),
 torques (N, m).
 
 Pinocchio has no batched CRBA, so column j of M comes from

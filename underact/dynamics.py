@@ -9,13 +9,23 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
 from .exceptions import InputError
 
 if TYPE_CHECKING:
     from .system import System
 
-__all__ = ["PartitionedDynamics", "BatchDynamics", "BlockIndex", "selector", "solve_small", "matvec"]
+__all__ = ["PartitionedDynamics", "BatchDynamics", "BlockIndex", "selector", "interleave_cos_sin"]
+
+
+@njit(cache=True)
+def interleave_cos_sin(q, out):
+    """out = (cos q0, sin q0, cos q1, sin q1, ...): the Pinocchio
+    configuration of continuous joints, in one call instead of two ufuncs."""
+    for i in range(q.size):
+        out[2 * i] = np.cos(q[i])
+        out[2 * i + 1] = np.sin(q[i])
 
 
 def selector(indices: np.ndarray) -> slice | np.ndarray:
@@ -57,27 +67,6 @@ class BlockIndex:
         return cls((Ellipsis, selector(passive)), (Ellipsis, selector(active)),
                    _block(passive, passive), _block(passive, active),
                    _block(active, passive), _block(active, active))
-
-
-def solve_small(A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Solve A x = b for the small blocks of the control laws.
-
-    ``A`` is (k, k) or a stack (N, k, k) with ``b`` (k,) or (N, k) (also
-    (k, j) / (N, k, j) right-hand sides when ``b.ndim == A.ndim``). For
-    k = 1, the common case l = 1, it is a division: ~20x cheaper than LAPACK.
-    """
-    if A.shape[-2:] == (1, 1):
-        return b / A[..., 0, :] if b.ndim < A.ndim else b / A
-    if b.ndim < A.ndim:
-        return np.linalg.solve(A, b[..., None])[..., 0]
-    return np.linalg.solve(A, b)
-
-
-def matvec(A: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """A x for one matrix (k, j) and vector (j,), or stacks (N, k, j), (N, j)."""
-    if x.ndim == 1 and A.ndim == 2:
-        return A @ x
-    return (A @ x[..., None])[..., 0]
 
 
 @dataclass(frozen=True)
@@ -203,6 +192,9 @@ class BatchDynamics:
         if not system._has_continuous:
             return np.ascontiguousarray(Q)
         Qp = np.empty((Q.shape[0], system.model.nq))
+        if system._all_continuous:  # row k of Qp is to_pinocchio(Q[k]): one kernel over the raveled stack
+            interleave_cos_sin(np.ascontiguousarray(Q).reshape(-1), Qp.reshape(-1))
+            return Qp
         Qp[:, system._plain_q] = Q[:, system._plain_v]
         Qp[:, system._cos_q] = np.cos(Q[:, system._cont_v])
         Qp[:, system._sin_q] = np.sin(Q[:, system._cont_v])

@@ -15,11 +15,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 import pinocchio as pin
 
 from .annotations import declared_active_joints, read_urdf, resolve_partition
-from .dynamics import BlockIndex, PartitionedDynamics
+from .dynamics import BlockIndex, PartitionedDynamics, interleave_cos_sin
 from .exceptions import InputError, ModelError
 
 __all__ = ["System", "JointInfo", "load"]
@@ -251,7 +250,7 @@ class System:
             return q
         buf = self._q_pin
         if self._all_continuous:
-            _interleave_cos_sin(q, buf)
+            interleave_cos_sin(q, buf)
             return buf
         buf[self._plain_q] = q[self._plain_v]
         angles = q[self._cont_v]
@@ -531,12 +530,3 @@ def _joint_info(model: pin.Model, j: int, kind: str, passive: bool) -> JointInfo
         if np.isfinite(lo) and np.isfinite(up) and up > lo and max(abs(lo), abs(up)) < 1e10:
             lower, upper = lo, up
     return JointInfo(model.names[j], kind, passive, lower, upper, float(model.damping[iv]))
-
-
-@njit(cache=True)
-def _interleave_cos_sin(q, out):
-    """out = (cos q0, sin q0, cos q1, sin q1, ...): the Pinocchio
-    configuration of continuous joints, in one call instead of two ufuncs."""
-    for i in range(q.size):
-        out[2 * i] = np.cos(q[i])
-        out[2 * i + 1] = np.sin(q[i])

@@ -66,9 +66,10 @@ class ModelBasedController(Controller):
     """A law of the state and the dynamics terms: ``law(t, q, v, M, b)``.
 
     ``b = h + phi``. The single-state call evaluates M by CRBA and b by RNEA;
-    :mod:`underact.batch` supplies them for N states at once, and ``law``
-    is written for one state ((n,), (n, n)) and stacks ((N, n), (N, n, n))
-    alike, so both paths run the same equations.
+    :mod:`underact.batch` supplies them for N states at once. ``law`` takes
+    one state ((n,), (n, n)) or stacks ((N, n), (N, n, n)) and runs a
+    compiled kernel of :mod:`underact.controllers.kernels` on it, the
+    batched kernel being the single-state one looped over rows.
     """
 
     def compute(self, t, q, v):

@@ -17,7 +17,7 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
-from ..dynamics import BatchDynamics, matvec, solve_small
+from ..dynamics import BatchDynamics
 from ..exceptions import InputError
 from ..system import System
 from .kernels import (arctan_position, arctan_positions, energy_shaping_position, energy_shaping_positions,
