@@ -50,18 +50,20 @@ class CollocatedPFL(ModelBasedController):
         self.outer_loop, self.kp, self.kd = outer.loop, outer.kp, outer.kd
         self._arguments = (*outer.arguments, system.passive_index, system.active_index)
         self._work = (np.empty(system.n), np.empty((l, l)), np.empty(l), np.zeros(m))
+        self._arguments_and_work = self._arguments + self._work
         #: The commanded active accelerations v2 of the last call (a buffer
         #: that the next call overwrites; (N, m) after a batched call).
         self.last_v2 = self._work[-1]
 
     def law(self, t, q, v, M, b):
         ref_q, ref_v, ref_a = self.reference.evaluate(t, q, v, M)
-        tau = np.empty(q.shape[:-1] + (self.system.n_active,))
+        m = self.system.n_active
         if q.ndim == 1:
-            collocated_control(q, v, M, b, ref_q, ref_v, ref_a, *self._arguments, *self._work, tau)
+            tau = np.empty(m)
+            collocated_control(q, v, M, b, ref_q, ref_v, ref_a, *self._arguments_and_work, tau)
             self.last_v2 = self._work[-1]
         else:
-            self.last_v2 = np.empty_like(tau)
+            tau, self.last_v2 = np.empty((len(q), m)), np.empty((len(q), m))
             collocated_controls(q, v, M, b, *stacked(len(q), ref_q, ref_v, ref_a), *self._arguments,
                                 self.last_v2, tau)
         return tau

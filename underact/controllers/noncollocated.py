@@ -90,6 +90,7 @@ class NonCollocatedPFL(ModelBasedController):
                            np.zeros(m) if posture is None else posture, self.posture_kp, self.posture_kd,
                            angle_flags(system, system.active_index), posture is not None)
         self._work = (np.empty((l, l)), np.empty(l), np.zeros(m), np.zeros(l), np.empty(m))
+        self._arguments_and_work = self._arguments + self._work
         self.singular_count = 0
         #: The commanded passive accelerations v1 of the last call (a buffer
         #: that the next call overwrites; (N, l) after a batched call).
@@ -109,15 +110,15 @@ class NonCollocatedPFL(ModelBasedController):
 
     def law(self, t, q, v, M, b):
         ref_q, ref_v, ref_a = self.reference.evaluate(t, q, v, M)
-        tau = np.empty(q.shape[:-1] + (self.system.n_active,))
         if q.ndim == 1:
-            smallest = noncollocated_control(q, v, M, b, ref_q, ref_v, ref_a, *self._arguments,
-                                             *self._work, tau)
+            tau = np.empty(self.system.n_active)
+            smallest = noncollocated_control(q, v, M, b, ref_q, ref_v, ref_a, *self._arguments_and_work, tau)
             self.last_v1 = self._work[3]
             if smallest < self._tol2:
                 self._near_singular(t, q, smallest, 1)
             return tau
-        self.last_v1 = np.empty(q.shape[:-1] + (self.system.n_passive,))
+        tau = np.empty((len(q), self.system.n_active))
+        self.last_v1 = np.empty((len(q), self.system.n_passive))
         smallest = np.empty(len(q))
         noncollocated_controls(q, v, M, b, *stacked(len(q), ref_q, ref_v, ref_a), *self._arguments,
                                self.last_v1, smallest, tau)
