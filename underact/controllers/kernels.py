@@ -43,14 +43,23 @@ __all__ = [
 
 TWO_PI = 2.0 * np.pi
 
+# Compiled on first use for the argument types, cached on disk. The "numpy"
+# error model makes a division by zero give inf or nan (which the callers'
+# finiteness checks report) instead of raising, which lets LLVM optimize
+# the loops: twice as fast on the batched laws. ``inlined`` kernels are
+# also inlined into the kernels that call them (the batched loops), where
+# a call per state would cost more than the law.
+kernel = njit(cache=True, error_model="numpy")
+inlined = njit(cache=True, error_model="numpy", inline="always")
 
-@njit(cache=True, inline="always")
+
+@inlined
 def wrap_angle(x: float) -> float:
     """x wrapped to [-pi, pi) (floored modulo, as numpy's ``remainder``)."""
     return (x + np.pi) % TWO_PI - np.pi
 
 
-@njit(cache=True, inline="always")
+@inlined
 def outer_loop_command(q, v, ref_q, ref_v, ref_a, kp, kd, output, wrap, tracking, out):
     """Commanded acceleration of the output joints into ``out``.
 
@@ -68,7 +77,7 @@ def outer_loop_command(q, v, ref_q, ref_v, ref_a, kp, kd, output, wrap, tracking
         out[i] = command
 
 
-@njit(cache=True, inline="always")
+@inlined
 def _cholesky_in_place(A):
     """Lower Cholesky factor of the SPD matrix A, overwriting its lower triangle."""
     k = A.shape[0]
@@ -84,7 +93,7 @@ def _cholesky_in_place(A):
             A[i, j] = s / A[j, j]
 
 
-@njit(cache=True, inline="always")
+@inlined
 def _cholesky_solve_in_place(L, x):
     """x <- A^-1 x with L the factor from :func:`_cholesky_in_place`."""
     k = L.shape[0]
@@ -100,7 +109,7 @@ def _cholesky_solve_in_place(L, x):
         x[i] = s / L[i, i]
 
 
-@njit(cache=True, inline="always")
+@inlined
 def _solve_passive_block(M, passive, A, x):
     """x <- M11^-1 x, with ``A`` (l, l) a work buffer for the factor of M11."""
     for i in range(passive.size):
@@ -110,7 +119,7 @@ def _solve_passive_block(M, passive, A, x):
     _cholesky_solve_in_place(A, x)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def collocated_torque(M, b, v2, passive, active, r, A, q1dd, tau):
     """Collocated PFL torque, eq. (11), for the active accelerations ``v2``.
 
@@ -135,7 +144,7 @@ def collocated_torque(M, b, v2, passive, active, r, A, q1dd, tau):
         tau[i] = s
 
 
-@njit(cache=True, inline="always")
+@inlined
 def collocated_control(q, v, M, b, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active,
                        r, A, q1dd, v2, tau):
     """The outer loop on the active joints into ``v2``, then :func:`collocated_torque`."""
@@ -143,7 +152,7 @@ def collocated_control(q, v, M, b, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, 
     collocated_torque(M, b, v2, passive, active, r, A, q1dd, tau)
 
 
-@njit(cache=True)
+@kernel
 def collocated_controls(Q, V, M, B, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active,
                         V2, tau):
     """:func:`collocated_control` for each row of stacked states."""
@@ -154,7 +163,7 @@ def collocated_controls(Q, V, M, B, ref_q, ref_v, ref_a, kp, kd, wrap, tracking,
                            tracking, passive, active, r, A, q1dd, V2[k], tau[k])
 
 
-@njit(cache=True, inline="always")
+@inlined
 def noncollocated_torque(M, b, v1, passive, active, tol2, posture_accel, use_posture,
                          gram, y, v2, tau):
     """Non-collocated PFL torque, eqs. (31)-(35), for the passive accelerations ``v1``.
@@ -213,7 +222,7 @@ def noncollocated_torque(M, b, v1, passive, active, tol2, posture_accel, use_pos
     return smallest
 
 
-@njit(cache=True, inline="always")
+@inlined
 def noncollocated_control(q, v, M, b, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active,
                           tol2, posture, posture_kp, posture_kd, posture_wrap, use_posture,
                           gram, y, w, v1, v2, tau):
@@ -228,7 +237,7 @@ def noncollocated_control(q, v, M, b, ref_q, ref_v, ref_a, kp, kd, wrap, trackin
     return noncollocated_torque(M, b, v1, passive, active, tol2, w, use_posture, gram, y, v2, tau)
 
 
-@njit(cache=True)
+@kernel
 def noncollocated_controls(Q, V, M, B, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active,
                            tol2, posture, posture_kp, posture_kd, posture_wrap, use_posture,
                            V1, smallest, tau):
@@ -243,7 +252,7 @@ def noncollocated_controls(Q, V, M, B, ref_q, ref_v, ref_a, kp, kd, wrap, tracki
             v2, tau[k])
 
 
-@njit(cache=True, inline="always")
+@inlined
 def _state_error(q, v, goal, wrap, dx):
     """dx <- (q - q_eq, v) with the angle errors wrapped."""
     n = q.size
@@ -253,7 +262,7 @@ def _state_error(q, v, goal, wrap, dx):
         dx[n + j] = v[j]
 
 
-@njit(cache=True, inline="always")
+@inlined
 def lqr_torque(q, v, goal, tau_eq, K, wrap, dx, tau):
     """``tau = tau_eq - K (x - x_eq)`` with the angle errors wrapped; K is
     (m, 2n), ``dx`` (2n,) a work buffer."""
@@ -265,7 +274,7 @@ def lqr_torque(q, v, goal, tau_eq, K, wrap, dx, tau):
         tau[i] = s
 
 
-@njit(cache=True)
+@kernel
 def lqr_torques(Q, V, goal, tau_eq, K, wrap, tau):
     """:func:`lqr_torque` for each row of stacked states."""
     dx = np.empty(2 * Q.shape[1])
@@ -273,7 +282,7 @@ def lqr_torques(Q, V, goal, tau_eq, K, wrap, tau):
         lqr_torque(Q[k], V[k], goal, tau_eq, K, wrap, dx, tau[k])
 
 
-@njit(cache=True, inline="always")
+@inlined
 def lqr_cost(q, v, goal, S, wrap, dx):
     """The cost-to-go ``(x - x_eq)^T S (x - x_eq)``; ``dx`` (2n,) is a work buffer."""
     _state_error(q, v, goal, wrap, dx)
@@ -286,7 +295,7 @@ def lqr_cost(q, v, goal, S, wrap, dx):
     return cost
 
 
-@njit(cache=True)
+@kernel
 def lqr_costs(Q, V, goal, S, wrap, cost):
     """:func:`lqr_cost` for each row of stacked states."""
     dx = np.empty(2 * Q.shape[1])
@@ -294,7 +303,7 @@ def lqr_costs(Q, V, goal, S, wrap, cost):
         cost[k] = lqr_cost(Q[k], V[k], goal, S, wrap, dx)
 
 
-@njit(cache=True, inline="always")
+@inlined
 def arctan_position(v, passive, driver, gain, scaled_alpha, out):
     """The swing-up reference (53), ``q2d = 2 alpha / pi * atan(gain * driver q1dot)``."""
     for i in range(out.size):
@@ -304,14 +313,14 @@ def arctan_position(v, passive, driver, gain, scaled_alpha, out):
         out[i] = scaled_alpha[i] * np.arctan(gain * drive)
 
 
-@njit(cache=True)
+@kernel
 def arctan_positions(V, passive, driver, gain, scaled_alpha, out):
     """:func:`arctan_position` for each row of stacked velocities."""
     for k in range(V.shape[0]):
         arctan_position(V[k], passive, driver, gain, scaled_alpha, out[k])
 
 
-@njit(cache=True, inline="always")
+@inlined
 def locked_velocity(M, v, passive, A, momentum, u):
     """The passive momentum ``p1 = M11 q1dot + M12 q2dot`` into ``momentum``
     and the locked velocity ``u = M11^-1 p1`` into ``u``; returns the locked
@@ -330,7 +339,7 @@ def locked_velocity(M, v, passive, A, momentum, u):
     return kinetic
 
 
-@njit(cache=True, inline="always")
+@inlined
 def gravity_ratio(M, phi, passive, active, A, psi, ratio):
     """``ratio = -phi2bar psi^T / |psi|^2`` (m, l) with ``psi = M11^-1 phi1``
     and ``phi2bar = phi2 - M21 psi`` (eq. 8); returns ``|psi|^2`` (the ratio
@@ -352,7 +361,7 @@ def gravity_ratio(M, phi, passive, active, A, psi, ratio):
     return size
 
 
-@njit(cache=True, inline="always")
+@inlined
 def energy_shaping_position(v, M, potential, M_centred, phi_centred, passive, active, goal_energy,
                             energy_range, rest, rest_norm, undefined_below, w0, gain, nudge, center,
                             scaled_alpha, A, momentum, u, psi, D, out):
@@ -377,7 +386,7 @@ def energy_shaping_position(v, M, potential, M_centred, phi_centred, passive, ac
         out[i] = center[i] + scaled_alpha[i] * np.arctan(gain * deficit * drive)
 
 
-@njit(cache=True)
+@kernel
 def energy_shaping_positions(V, M, potential, M_centred, phi_centred, passive, active, goal_energy,
                              energy_range, rest, rest_norm, undefined_below, w0, gain, nudge, center,
                              scaled_alpha, out):
@@ -390,7 +399,7 @@ def energy_shaping_positions(V, M, potential, M_centred, phi_centred, passive, a
                                 nudge, center, scaled_alpha, A, momentum, u, psi, D, out[k])
 
 
-@njit(cache=True, inline="always")
+@inlined
 def saturate(tau, limit, peak):
     """Clip ``tau`` to ``[-limit, limit]`` in place, raise ``peak`` to the
     largest demand seen; returns whether any entry was clipped."""
