@@ -6,7 +6,7 @@ import numpy as np
 
 from ..system import System
 from .base import ModelBasedController, stacked
-from .kernels import collocated_control, collocated_controls
+from .kernels import collocated_control, collocated_controls, collocated_work
 from .outer_loop import OuterLoop, check_reference
 from .references import Reference
 
@@ -49,11 +49,13 @@ class CollocatedPFL(ModelBasedController):
         outer = OuterLoop(system, "active", self.reference, kp, kd, outer_loop)
         self.outer_loop, self.kp, self.kd = outer.loop, outer.kp, outer.kd
         self._arguments = (*outer.arguments, system.passive_index, system.active_index)
-        self._work = (np.empty(system.n), np.empty((l, l)), np.empty(l), np.zeros(m))
-        self._arguments_and_work = self._arguments + self._work
+        work = collocated_work(system.n, l, m)
+        work[:] = 0.0
+        self._arguments_and_work = (*self._arguments, work)
+        self._v2 = work[:m]
         #: The commanded active accelerations v2 of the last call (a buffer
         #: that the next call overwrites; (N, m) after a batched call).
-        self.last_v2 = self._work[-1]
+        self.last_v2 = self._v2
 
     def law(self, t, q, v, M, b):
         ref_q, ref_v, ref_a = self.reference.evaluate(t, q, v, M)
@@ -61,7 +63,7 @@ class CollocatedPFL(ModelBasedController):
         if q.ndim == 1:
             tau = np.empty(m)
             collocated_control(q, v, M, b, ref_q, ref_v, ref_a, *self._arguments_and_work, tau)
-            self.last_v2 = self._work[-1]
+            self.last_v2 = self._v2
         else:
             tau, self.last_v2 = np.empty((len(q), m)), np.empty((len(q), m))
             collocated_controls(q, v, M, b, *stacked(len(q), ref_q, ref_v, ref_a), *self._arguments,

@@ -10,7 +10,7 @@ from ..coupling import require_coupling
 from ..exceptions import CouplingError, InputError, UnderactWarning
 from ..system import System
 from .base import ModelBasedController, angle_flags, as_gain, stacked
-from .kernels import noncollocated_control, noncollocated_controls
+from .kernels import noncollocated_control, noncollocated_controls, noncollocated_work
 from .outer_loop import OuterLoop, check_reference
 from .references import Reference
 
@@ -89,12 +89,14 @@ class NonCollocatedPFL(ModelBasedController):
         self._arguments = (*outer.arguments, system.passive_index, system.active_index, self._tol2,
                            np.zeros(m) if posture is None else posture, self.posture_kp, self.posture_kd,
                            angle_flags(system, system.active_index), posture is not None)
-        self._work = (np.empty((l, l)), np.empty(l), np.zeros(m), np.zeros(l), np.empty(m))
-        self._arguments_and_work = self._arguments + self._work
+        work = noncollocated_work(l, m)
+        work[:] = 0.0
+        self._arguments_and_work = (*self._arguments, work)
+        self._v1 = work[:l]
         self.singular_count = 0
         #: The commanded passive accelerations v1 of the last call (a buffer
         #: that the next call overwrites; (N, l) after a batched call).
-        self.last_v1 = self._work[3]
+        self.last_v1 = self._v1
 
     def _near_singular(self, t: float, q: np.ndarray, smallest: float, count: int) -> None:
         if self.on_singular == "raise":
@@ -113,7 +115,7 @@ class NonCollocatedPFL(ModelBasedController):
         if q.ndim == 1:
             tau = np.empty(self.system.n_active)
             smallest = noncollocated_control(q, v, M, b, ref_q, ref_v, ref_a, *self._arguments_and_work, tau)
-            self.last_v1 = self._work[3]
+            self.last_v1 = self._v1
             if smallest < self._tol2:
                 self._near_singular(t, q, smallest, 1)
             return tau

@@ -70,6 +70,9 @@ class ConstantReference(Reference):
     def __call__(self, t, q, v):
         return self.position, self._zeros, self._zeros
 
+    def evaluate(self, t, q, v, M):  # the controller's entry, one frame
+        return self.position, self._zeros, self._zeros
+
     def __repr__(self) -> str:
         return f"ConstantReference({self.position.tolist()})"
 
@@ -123,11 +126,19 @@ class ArctanReference(Reference):
         self.size = system.n_active
         self._zeros = np.zeros(self.size)
         self._scaled_alpha = 2.0 / np.pi * self.alpha
+        self._constants = (system.passive_index, self.driver, self.gain, self._scaled_alpha)
 
     def __call__(self, t, q, v):
-        position = np.empty(v.shape[:-1] + (self.size,))
-        kernel = arctan_position if v.ndim == 1 else arctan_positions
-        kernel(v, self.system.passive_index, self.driver, self.gain, self._scaled_alpha, position)
+        return self.evaluate(t, q, v, None)
+
+    def evaluate(self, t, q, v, M):
+        # the controller's entry (M is not needed): one Python frame, not two
+        if v.ndim == 1:
+            position = np.empty(self.size)
+            arctan_position(v, *self._constants, position)
+        else:
+            position = np.empty((len(v), self.size))
+            arctan_positions(v, *self._constants, position)
         return position, self._zeros, self._zeros
 
     def __repr__(self) -> str:
