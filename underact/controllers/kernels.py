@@ -6,8 +6,9 @@ needs fifteen of them. These kernels run the same equations in compiled
 loops instead: one call per control step, reading M and b (from Pinocchio)
 and writing into buffers the controller allocated at construction.
 
-Each law has a per-state kernel (``*_torque``) and a batched one
-(``*_torques``) that loops the per-state kernel over the rows of stacked
+Each law has a per-state kernel and a batched one, named in the plural
+(``collocated_control`` and ``collocated_controls``, ``lqr_torque`` and
+``lqr_torques``), that loops the per-state kernel over the rows of stacked
 states, so the single-state and batched paths run the same code. Index
 arguments (``passive``, ``active``, ``output``) are integer arrays of joint
 indices in minimal coordinates; ``wrap`` flags the entries that are angles,
