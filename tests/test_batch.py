@@ -8,6 +8,8 @@ import pytest
 import underact as ua
 from underact.batch import BatchDynamics, control_batch, simulate_batch
 
+from conftest import URDF
+
 
 @pytest.fixture(scope="module", params=["acrobot", "pendubot"])
 def system(request, acrobot, pendubot):
@@ -87,6 +89,15 @@ def test_batched_input_errors(acrobot):
 
     with pytest.raises(ua.InputError, match="Custom has no batched law"):
         control_batch(Custom(acrobot), 0.0, np.zeros((2, 2)), np.zeros((2, 2)), batch)
+    # the compiled laws index without bounds checks: wrong shapes never reach them
+    for controller in (ua.LQR(acrobot), ua.CollocatedPFL(acrobot)):
+        with pytest.raises(ua.InputError, match=r"\(N, 2\).*Q \(4, 1\)"):
+            control_batch(controller, 0.0, np.zeros((4, 1)), np.zeros((4, 1)), batch)
+    gymnast = ua.load(URDF / "gymnast.urdf")
+    with pytest.raises(ua.InputError, match="n = 3 joints, the batched dynamics for n = 2"):
+        control_batch(ua.LQR(gymnast), 0.0, np.zeros((4, 2)), np.zeros((4, 2)), batch)
+    with pytest.raises(ua.InputError, match="built for .*gymnast.urdf.*n = 3"):
+        simulate_batch(acrobot, ua.LQR(gymnast), np.zeros((4, 2)), np.zeros((4, 2)), duration=0.01)
 
 
 def test_batched_paths_on_a_damped_chain_with_a_split_partition(rng):

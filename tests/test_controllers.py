@@ -274,3 +274,26 @@ def test_simulation_refuses_a_controller_for_another_robot(acrobot):
         ua.simulate(gymnast, ua.LQR(acrobot), [0.0] * 3, [0.0] * 3, duration=0.1)
     with pytest.raises(ua.InputError, match="must be callable"):
         ua.simulate(acrobot, "lqr", [0.0] * 2, [0.0] * 2, duration=0.1)
+
+
+@pytest.mark.parametrize("make", [ua.CollocatedPFL, ua.LQR, lambda s: ua.swing_up(s)],
+                         ids=["collocated", "lqr", "supervisor"])
+def test_controllers_check_the_state_before_their_compiled_laws(acrobot, make):
+    """Sequences are converted (same torque as arrays), and a non-finite one is
+    refused; a state of the wrong length is refused by name, never read past
+    its end. (Float arrays of the right length pass unchecked: a NaN there
+    gives a NaN torque, which the simulators report.)"""
+    controller = make(acrobot)
+    q, v = np.array([-1.2, 0.4]), np.array([0.3, -0.1])
+    np.testing.assert_array_equal(controller(0.0, q.tolist(), v.tolist()), controller(0.0, q, v))
+    with pytest.raises(ua.InputError, match=r"q has shape \(3,\), expected \(2,\)"):
+        controller(0.0, np.zeros(3), np.zeros(3))
+    with pytest.raises(ua.InputError, match=r"v has shape \(1,\), expected \(2,\)"):
+        controller(0.0, q, np.zeros(1))
+    with pytest.raises(ua.InputError, match="non-finite|finite"):
+        controller(0.0, [np.nan, 0.0], v)
+
+
+def test_to_pinocchio_refuses_a_configuration_of_the_wrong_length(acrobot):
+    with pytest.raises(ua.InputError, match="one angle per joint"):
+        acrobot.to_pinocchio(np.zeros(3))

@@ -20,6 +20,7 @@ from .controllers import LQR, Supervisor
 from .controllers.base import Controller, ModelBasedController
 from .dynamics import BatchDynamics
 from .exceptions import InputError, SimulationError
+from .simulate import _check_controller
 from .system import System
 
 __all__ = ["BatchDynamics", "BatchTrajectory", "control_batch", "simulate_batch"]
@@ -32,14 +33,30 @@ def control_batch(controller: Controller, t: float, Q: np.ndarray, V: np.ndarray
     Supports :class:`ModelBasedController` laws (the PFL controllers),
     :class:`LQR`, and a :class:`Supervisor` of those, whose per-state mode is
     ``balancing`` (a boolean array, updated in place; all False when None).
+
+    Raises
+    ------
+    InputError
+        ``Q``/``V`` are not finite (N, n) arrays for the controller's
+        system, or the controller has no batched law.
     """
+    Q, V = dynamics.check_states(Q, V)
+    if controller.system.n != dynamics.system.n:
+        raise InputError(f"controller {type(controller).__name__} is for n = {controller.system.n} "
+                         f"joints, the batched dynamics for n = {dynamics.system.n}")
+    if balancing is None:
+        balancing = np.zeros(len(Q), dtype=bool)
+    return _control_batch(controller, t, Q, V, dynamics, balancing)
+
+
+def _control_batch(controller: Controller, t: float, Q: np.ndarray, V: np.ndarray,
+                   dynamics: BatchDynamics, balancing: np.ndarray) -> np.ndarray:
+    """:func:`control_batch` on states already checked (the simulation loop)."""
     if isinstance(controller, Supervisor):
-        if balancing is None:
-            balancing = np.zeros(len(Q), dtype=bool)
         cost = controller.balance.cost_to_go(Q, V)
         balancing[:] = controller.next_balancing(cost, balancing)
-        swing = control_batch(controller.swing_up, t, Q, V, dynamics)
-        balance = control_batch(controller.balance, t, Q, V, dynamics)
+        swing = _control_batch(controller.swing_up, t, Q, V, dynamics, balancing)
+        balance = _control_batch(controller.balance, t, Q, V, dynamics, balancing)
         return np.where(balancing[:, None], balance, swing)
     if isinstance(controller, LQR):
         return controller.saturate(controller.law(t, Q, V))
@@ -85,6 +102,7 @@ def simulate_batch(system: System, controller: Controller, Q0, V0, duration: flo
     SimulationError
         A run became non-finite; the message names the run index and time.
     """
+    _check_controller(controller, system)
     dynamics = BatchDynamics(system, threads)
     Q, V = dynamics.check_states(Q0, V0)
     Q, V = Q.copy(), V.copy()
@@ -97,7 +115,7 @@ def simulate_batch(system: System, controller: Controller, Q0, V0, duration: flo
     kept = sorted(set(range(0, steps + 1, record_every)) | {steps})
     out_q, out_v, out_tau, out_b = [], [], [], []
     for k in range(steps + 1):
-        tau = control_batch(controller, k * dt, Q, V, dynamics, balancing)
+        tau = _control_batch(controller, k * dt, Q, V, dynamics, balancing)
         if k == kept[len(out_q)]:
             out_q.append(Q.copy()), out_v.append(V.copy()), out_tau.append(tau), out_b.append(balancing.copy())
         if k == steps:

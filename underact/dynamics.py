@@ -19,10 +19,12 @@ if TYPE_CHECKING:
 __all__ = ["PartitionedDynamics", "BatchDynamics", "BlockIndex", "selector", "interleave_cos_sin"]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def interleave_cos_sin(q, out):
     """out = (cos q0, sin q0, cos q1, sin q1, ...): the Pinocchio
     configuration of continuous joints, in one call instead of two ufuncs."""
+    if out.size != 2 * q.size:  # no bounds checks below: refuse rather than write past out
+        raise InputError("to_pinocchio: q must hold one angle per joint (the system's n entries)")
     for i in range(q.size):
         out[2 * i] = np.cos(q[i])
         out[2 * i + 1] = np.sin(q[i])

@@ -13,6 +13,9 @@ from .kernels import saturate
 
 __all__ = ["Controller", "ModelBasedController", "as_gain", "as_torque_limit", "angle_flags", "stacked"]
 
+FLOAT = np.dtype(float)
+
+
 class Controller(ABC):
     """A control law ``tau = controller(t, q, v)`` with ``reset()``.
 
@@ -32,9 +35,15 @@ class Controller(ABC):
         self.torque_limit = as_torque_limit(torque_limit, system)
         self.saturation_count = 0
         self.peak_demand = np.zeros(system.n_active)
+        self._state_shape = (system.n,)
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Active torques at time ``t`` and state ``(q, v)``."""
+        q, v = self.checked_state(q, v)
+        return self._control(t, q, v)
+
+    def _control(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The call on a state already checked: the law, saturated."""
         tau = self.compute(t, q, v)
         if self.torque_limit is None:
             return tau
@@ -42,6 +51,19 @@ class Controller(ABC):
         if saturate(tau, self.torque_limit, self.peak_demand):
             self.saturation_count += 1
         return tau
+
+    def checked_state(self, q, v) -> tuple[np.ndarray, np.ndarray]:
+        """``q`` and ``v`` as given when they are float arrays of n entries (the
+        hot path: a few attribute compares), else through
+        :meth:`System.check_state`, which converts sequences and raises
+        :class:`InputError` naming what is wrong. The compiled laws index
+        without bounds checks, so nothing else reaches them."""
+        try:
+            if q.shape == v.shape == self._state_shape and q.dtype is FLOAT and v.dtype is FLOAT:
+                return q, v
+        except AttributeError:
+            pass
+        return self.system.check_state(q, v)
 
     @abstractmethod
     def compute(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -79,7 +101,12 @@ class ModelBasedController(Controller):
 
     @abstractmethod
     def law(self, t: float, q: np.ndarray, v: np.ndarray, M: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Unsaturated torques from the state and ``M``, ``b = h + phi``."""
+        """Unsaturated torques from the state and ``M``, ``b = h + phi``.
+
+        Unchecked (the hot path): float arrays q, v (n,), M (n, n), b (n,),
+        or their stacks. The controller call and
+        :func:`underact.batch.control_batch` check their inputs first.
+        """
 
 
 def as_gain(value, size: int, label: str) -> np.ndarray:

@@ -6,7 +6,7 @@ import numpy as np
 
 from ..system import System
 from .base import ModelBasedController, stacked
-from .kernels import collocated_control, collocated_controls, collocated_work
+from .kernels import collocated_control_packed, collocated_controls, collocated_work
 from .outer_loop import OuterLoop, check_reference
 from .references import Reference
 
@@ -62,7 +62,7 @@ class CollocatedPFL(ModelBasedController):
         m = self.system.n_active
         if q.ndim == 1:
             tau = np.empty(m)
-            collocated_control(q, v, M, b, ref_q, ref_v, ref_a, *self._arguments_and_work, tau)
+            collocated_control_packed(q, v, M, b, ref_q, ref_v, ref_a, *self._arguments_and_work, tau)
             self.last_v2 = self._v2
         else:
             tau, self.last_v2 = np.empty((len(q), m)), np.empty((len(q), m))

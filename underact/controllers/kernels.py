@@ -24,12 +24,14 @@ __all__ = [
     "wrap_angle",
     "outer_loop_command",
     "collocated_torque",
-    "collocated_work",
     "collocated_control",
+    "collocated_work",
+    "collocated_control_packed",
     "collocated_controls",
     "noncollocated_torque",
-    "noncollocated_work",
     "noncollocated_control",
+    "noncollocated_work",
+    "noncollocated_control_packed",
     "noncollocated_controls",
     "lqr_torque",
     "lqr_torques",
@@ -147,38 +149,40 @@ def collocated_torque(M, b, v2, passive, active, r, A, q1dd, tau):
         tau[i] = s
 
 
+@inlined
+def collocated_control(q, v, M, b, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active,
+                       r, A, q1dd, v2, tau):
+    """The outer loop on the active joints into ``v2``, then :func:`collocated_torque`."""
+    outer_loop_command(q, v, ref_q, ref_v, ref_a, kp, kd, active, wrap, tracking, v2)
+    collocated_torque(M, b, v2, passive, active, r, A, q1dd, tau)
+
+
 @kernel
 def collocated_work(n, l, m):
-    """The scratch buffer of :func:`collocated_control`: v2 (m), r (n), q1dd (l), A (l, l)."""
+    """The packed work buffer of :func:`collocated_control_packed`: v2 (m), r (n), q1dd (l), A (l, l)."""
     return np.empty(m + n + l + l * l)
 
 
-@inlined
-def collocated_control(q, v, M, b, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active,
-                       work, tau):
-    """The outer loop on the active joints into v2, then :func:`collocated_torque`.
-
-    ``work`` comes from :func:`collocated_work`; its first m entries hold v2
-    afterwards. (One buffer rather than four: numba checks every argument
-    of a call from Python, about 60 ns each.)
-    """
+@kernel
+def collocated_control_packed(q, v, M, b, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active,
+                              work, tau):
+    """:func:`collocated_control` with its buffers in one array from
+    :func:`collocated_work` (v2 in its first m entries afterwards): the
+    entry from Python, where numba checks every argument, about 60 ns each."""
     n, l, m = b.size, passive.size, active.size
-    v2, r, q1dd = work[:m], work[m:m + n], work[m + n:m + n + l]
-    A = work[m + n + l:].reshape((l, l))
-    outer_loop_command(q, v, ref_q, ref_v, ref_a, kp, kd, active, wrap, tracking, v2)
-    collocated_torque(M, b, v2, passive, active, r, A, q1dd, tau)
+    collocated_control(q, v, M, b, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active,
+                       work[m:m + n], work[m + n + l:].reshape((l, l)), work[m + n:m + n + l], work[:m], tau)
 
 
 @kernel
 def collocated_controls(Q, V, M, B, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active,
                         V2, tau):
     """:func:`collocated_control` for each row of stacked states."""
-    m = active.size
-    work = collocated_work(Q.shape[1], passive.size, m)
+    l = passive.size
+    r, A, q1dd = np.empty(Q.shape[1]), np.empty((l, l)), np.empty(l)
     for k in range(Q.shape[0]):
         collocated_control(Q[k], V[k], M[k], B[k], ref_q[k], ref_v[k], ref_a[k], kp, kd, wrap,
-                           tracking, passive, active, work, tau[k])
-        V2[k, :] = work[:m]
+                           tracking, passive, active, r, A, q1dd, V2[k], tau[k])
 
 
 @inlined
@@ -240,23 +244,14 @@ def noncollocated_torque(M, b, v1, passive, active, tol2, posture_accel, use_pos
     return smallest
 
 
-@kernel
-def noncollocated_work(l, m):
-    """The scratch buffer of :func:`noncollocated_control`: v1 (l), v2 (m), w (m), y (l), G (l, l)."""
-    return np.empty(l + 2 * m + l + l * l)
-
-
 @inlined
 def noncollocated_control(q, v, M, b, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active,
-                          tol2, posture, posture_kp, posture_kd, posture_wrap, use_posture, work, tau):
-    """The outer loop on the passive joints into v1, the posture
+                          tol2, posture, posture_kp, posture_kd, posture_wrap, use_posture,
+                          gram, y, w, v1, v2, tau):
+    """The outer loop on the passive joints into ``v1``, the posture
     acceleration ``w = posture_kp (posture - q2) - posture_kd q2dot`` (when
     ``use_posture``), then :func:`noncollocated_torque`; returns its smallest
-    eigenvalue of M12 M12^T. ``work`` comes from :func:`noncollocated_work`;
-    its first l entries hold v1 afterwards."""
-    l, m = passive.size, active.size
-    v1, v2, w, y = work[:l], work[l:l + m], work[l + m:l + 2 * m], work[l + 2 * m:2 * l + 2 * m]
-    gram = work[2 * l + 2 * m:].reshape((l, l))
+    eigenvalue of M12 M12^T."""
     outer_loop_command(q, v, ref_q, ref_v, ref_a, kp, kd, passive, wrap, tracking, v1)
     if use_posture:  # the realizable law reads no reference derivatives: pass posture for them
         outer_loop_command(q, v, posture, posture, posture, posture_kp, posture_kd, active,
@@ -265,18 +260,37 @@ def noncollocated_control(q, v, M, b, ref_q, ref_v, ref_a, kp, kd, wrap, trackin
 
 
 @kernel
+def noncollocated_work(l, m):
+    """The packed work buffer of :func:`noncollocated_control_packed`: v1 (l), v2 (m), w (m), y (l), G (l, l)."""
+    return np.empty(l + 2 * m + l + l * l)
+
+
+@kernel
+def noncollocated_control_packed(q, v, M, b, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive,
+                                 active, tol2, posture, posture_kp, posture_kd, posture_wrap,
+                                 use_posture, work, tau):
+    """:func:`noncollocated_control` with its buffers in one array from
+    :func:`noncollocated_work` (v1 in its first l entries afterwards)."""
+    l, m = passive.size, active.size
+    return noncollocated_control(
+        q, v, M, b, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active, tol2, posture,
+        posture_kp, posture_kd, posture_wrap, use_posture, work[2 * l + 2 * m:].reshape((l, l)),
+        work[l + 2 * m:2 * l + 2 * m], work[l + m:l + 2 * m], work[:l], work[l:l + m], tau)
+
+
+@kernel
 def noncollocated_controls(Q, V, M, B, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active,
                            tol2, posture, posture_kp, posture_kd, posture_wrap, use_posture,
                            V1, smallest, tau):
     """:func:`noncollocated_control` for each row of stacked states;
     ``smallest`` receives each state's smallest eigenvalue of M12 M12^T."""
-    l = passive.size
-    work = noncollocated_work(l, active.size)
+    l, m = passive.size, active.size
+    gram, y, w, v2 = np.empty((l, l)), np.empty(l), np.empty(m), np.empty(m)
     for k in range(Q.shape[0]):
         smallest[k] = noncollocated_control(
             Q[k], V[k], M[k], B[k], ref_q[k], ref_v[k], ref_a[k], kp, kd, wrap, tracking, passive,
-            active, tol2, posture, posture_kp, posture_kd, posture_wrap, use_posture, work, tau[k])
-        V1[k, :] = work[:l]
+            active, tol2, posture, posture_kp, posture_kd, posture_wrap, use_posture, gram, y, w, V1[k],
+            v2, tau[k])
 
 
 @inlined

@@ -10,7 +10,7 @@ from ..coupling import require_coupling
 from ..exceptions import CouplingError, InputError, UnderactWarning
 from ..system import System
 from .base import ModelBasedController, angle_flags, as_gain, stacked
-from .kernels import noncollocated_control, noncollocated_controls, noncollocated_work
+from .kernels import noncollocated_control_packed, noncollocated_controls, noncollocated_work
 from .outer_loop import OuterLoop, check_reference
 from .references import Reference
 
@@ -114,7 +114,7 @@ class NonCollocatedPFL(ModelBasedController):
         ref_q, ref_v, ref_a = self.reference.evaluate(t, q, v, M)
         if q.ndim == 1:
             tau = np.empty(self.system.n_active)
-            smallest = noncollocated_control(q, v, M, b, ref_q, ref_v, ref_a, *self._arguments_and_work, tau)
+            smallest = noncollocated_control_packed(q, v, M, b, ref_q, ref_v, ref_a, *self._arguments_and_work, tau)
             self.last_v1 = self._v1
             if smallest < self._tol2:
                 self._near_singular(t, q, smallest, 1)

@@ -42,7 +42,7 @@ class Supervisor(Controller):
         self.mode = "swing-up"
         self.switch_times: list[float] = []
 
-    def __call__(self, t, q, v):
+    def _control(self, t, q, v):
         # each wrapped controller saturates with its own limit
         return self.compute(t, q, v)
 
@@ -77,7 +77,7 @@ class Supervisor(Controller):
             self.mode = "swing-up" if balancing else "balance"
             self.switch_times.append(float(t))
         active = self.balance if self.mode == "balance" else self.swing_up
-        return active(t, q, v)
+        return active._control(t, q, v)  # (q, v) checked once, by this call
 
     def reset(self) -> None:
         super().reset()
