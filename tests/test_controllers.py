@@ -297,3 +297,15 @@ def test_controllers_check_the_state_before_their_compiled_laws(acrobot, make):
 def test_to_pinocchio_refuses_a_configuration_of_the_wrong_length(acrobot):
     with pytest.raises(ua.InputError, match="one angle per joint"):
         acrobot.to_pinocchio(np.zeros(3))
+
+
+def test_references_and_the_cost_to_go_check_shapes(acrobot):
+    """Their kernels index without bounds checks too."""
+    references = [ua.ArctanReference(acrobot, alpha=1.0), ua.swing_up(acrobot).swing_up.reference]
+    for reference in references:
+        with pytest.raises(ua.InputError, match=r"states must be \(2,\) or \(N, 2\).*q \(3,\)"):
+            reference(0.0, np.zeros(3), np.zeros(3))
+        # and a stack of the right width is fine
+        assert reference(0.0, np.zeros((4, 2)), np.zeros((4, 2)))[0].shape == (4, 1)
+    with pytest.raises(ua.InputError, match=r"q \(4, 1\) and v \(4, 1\)"):
+        ua.LQR(acrobot).cost_to_go(np.zeros((4, 1)), np.zeros((4, 1)))

@@ -53,7 +53,7 @@ def _control_batch(controller: Controller, t: float, Q: np.ndarray, V: np.ndarra
                    dynamics: BatchDynamics, balancing: np.ndarray) -> np.ndarray:
     """:func:`control_batch` on states already checked (the simulation loop)."""
     if isinstance(controller, Supervisor):
-        cost = controller.balance.cost_to_go(Q, V)
+        cost = controller.balance._cost_to_go(Q, V)
         balancing[:] = controller.next_balancing(cost, balancing)
         swing = _control_batch(controller.swing_up, t, Q, V, dynamics, balancing)
         balance = _control_batch(controller.balance, t, Q, V, dynamics, balancing)

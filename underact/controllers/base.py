@@ -11,7 +11,8 @@ from ..exceptions import InputError
 from ..system import System
 from .kernels import saturate
 
-__all__ = ["Controller", "ModelBasedController", "as_gain", "as_torque_limit", "angle_flags", "stacked"]
+__all__ = ["Controller", "ModelBasedController", "as_gain", "as_torque_limit", "angle_flags", "stacked",
+           "checked_states"]
 
 FLOAT = np.dtype(float)
 
@@ -154,3 +155,16 @@ def stacked(count: int, *arrays: np.ndarray) -> tuple[np.ndarray, ...]:
     """Each array as ``count`` rows (a read-only view: a reference may return
     one value for a whole stack of states)."""
     return tuple(np.broadcast_to(x, (count, x.shape[-1])) for x in arrays)
+
+
+def checked_states(system: System, q, v) -> tuple[np.ndarray, np.ndarray]:
+    """One state (n,) or a stack (N, n) as float arrays, or :class:`InputError`
+    naming the shapes: the entry of the references' and LQR's public calls,
+    whose kernels index without bounds checks (controllers pass checked
+    states to :meth:`Reference.evaluate`). Entries may be NaN: the
+    zero-dynamics analysis passes NaN where a reference must not read."""
+    q, v = np.atleast_1d(np.asarray(q, dtype=float)), np.atleast_1d(np.asarray(v, dtype=float))
+    if q.ndim > 2 or q.shape[-1] != system.n or v.shape != q.shape:
+        raise InputError(f"states must be ({system.n},) or (N, {system.n}) arrays of the same "
+                         f"shape, got q {q.shape} and v {v.shape}")
+    return q, v

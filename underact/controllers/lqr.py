@@ -7,7 +7,7 @@ from scipy.linalg import LinAlgError, solve_continuous_are
 
 from ..exceptions import InputError
 from ..system import System
-from .base import Controller, angle_flags
+from .base import Controller, angle_flags, checked_states
 from .kernels import lqr_cost, lqr_costs, lqr_torque, lqr_torques
 from .scaling import natural_frequency, torque_scale
 
@@ -75,6 +75,10 @@ class LQR(Controller):
     def cost_to_go(self, q: np.ndarray, v: np.ndarray) -> float | np.ndarray:
         """(x - x_eq)^T S (x - x_eq), the LQR value function (angles wrapped),
         for one state or a stack (one cost per state)."""
+        return self._cost_to_go(*checked_states(self.system, q, v))
+
+    def _cost_to_go(self, q: np.ndarray, v: np.ndarray) -> float | np.ndarray:
+        """:meth:`cost_to_go` of checked states (the Supervisor's hot path)."""
         if q.ndim == 1:
             return lqr_cost(q, v, self.goal, self.S, self._wrap, self._dx)
         cost = np.empty(len(q))

@@ -20,6 +20,7 @@ import pinocchio as pin
 from ..dynamics import BatchDynamics
 from ..exceptions import InputError
 from ..system import System
+from .base import checked_states
 from .kernels import (arctan_position, arctan_positions, energy_shaping_position, energy_shaping_positions,
                       gravity_ratio, locked_velocity)
 
@@ -129,7 +130,7 @@ class ArctanReference(Reference):
         self._constants = (system.passive_index, self.driver, self.gain, self._scaled_alpha)
 
     def __call__(self, t, q, v):
-        return self.evaluate(t, q, v, None)
+        return self.evaluate(t, *checked_states(self.system, q, v), None)
 
     def evaluate(self, t, q, v, M):
         # the controller's entry (M is not needed): one Python frame, not two
@@ -309,6 +310,7 @@ class EnergyShapingReference(Reference):
         """(E_goal - E_lock) / (E_goal - E_low): 1 with the passive joints
         hanging still below ``center``, 0 at the goal energy."""
         work = self._work()
+        q, v = checked_states(self.system, q, v)
         locked = _rows(lambda qi, vi: np.float64(self._locked(qi, vi, work)[1]), q, v)
         return (self.goal_energy - locked) / self.energy_range
 
@@ -321,7 +323,7 @@ class EnergyShapingReference(Reference):
         to its value there; elsewhere D varies smoothly (through zero, for
         the Pendubot, where link 2 crosses the horizontal).
         """
-        direction = self._gravity_ratio(q)
+        direction = self._gravity_ratio(self.system.check_state(q)[0])
         return self._rest if direction is None else direction / self._rest_norm
 
     def _gravity_ratio(self, q: np.ndarray) -> np.ndarray | None:
@@ -383,7 +385,7 @@ class EnergyShapingReference(Reference):
         return position
 
     def __call__(self, t, q, v):
-        return self.evaluate(t, q, v, None)
+        return self.evaluate(t, *checked_states(self.system, q, v), None)
 
     def evaluate(self, t, q, v, M):
         if q.ndim == 2:

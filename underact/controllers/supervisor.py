@@ -73,7 +73,7 @@ class Supervisor(Controller):
 
     def compute(self, t, q, v):
         balancing = self.mode == "balance"
-        if self.next_balancing(self.balance.cost_to_go(q, v), balancing) != balancing:
+        if self.next_balancing(self.balance._cost_to_go(q, v), balancing) != balancing:
             self.mode = "swing-up" if balancing else "balance"
             self.switch_times.append(float(t))
         active = self.balance if self.mode == "balance" else self.swing_up
