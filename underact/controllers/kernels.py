@@ -13,6 +13,10 @@ states, so the single-state and batched paths run the same code. Index
 arguments (``passive``, ``active``, ``output``) are integer arrays of joint
 indices in minimal coordinates; ``wrap`` flags the entries that are angles,
 whose errors are wrapped to [-pi, pi).
+
+The kernels index without bounds checks and check no shapes: the
+controllers, references and :func:`underact.batch.control_batch` check
+their inputs before calling them, and so must any other caller.
 """
 
 from __future__ import annotations
