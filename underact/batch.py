@@ -3,8 +3,8 @@
 Pinocchio's ``ModelPool`` with ``abaInParallel``/``rneaInParallel`` does the
 per-state work in C++ threads; each controller's ``law`` takes the stacks
 and runs its compiled kernel (:mod:`underact.controllers.kernels`) over the
-rows: the same code as the single-state call. States are stacked as rows: ``Q`` and ``V`` are (N, n),
-torques (N, m).
+rows: the same code as the single-state call. States are stacked as rows:
+``Q`` and ``V`` are (N, n), torques (N, m).
 
 Pinocchio has no batched CRBA, so column j of M comes from
 ``rnea(q, 0, e_j) - g(q)``: n + 1 batched RNEA calls per mass matrix.

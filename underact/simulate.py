@@ -132,8 +132,7 @@ def _rk4_step(system: System, q, v, tau, h, stages):
 
 @njit(cache=True)
 def rk4_stage(q, v, dq, dv, c, q_out, v_out):
-    """An RK4 stage's state: ``q_out = q + c dq``, ``v_out = v + c dv``
-    (one state (n,), or a stack raveled to 1-D)."""
+    """An RK4 stage's state: ``q_out = q + c dq``, ``v_out = v + c dv``."""
     for i in range(q.size):
         q_out[i] = q[i] + c * dq[i]
         v_out[i] = v[i] + c * dv[i]

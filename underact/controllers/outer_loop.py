@@ -54,7 +54,6 @@ class OuterLoop:
 
     def __init__(self, system: System, output: str, reference: Reference, kp, kd, loop: str) -> None:
         index = system.active_index if output == "active" else system.passive_index
-        self.reference = reference
         self.loop = check_outer_loop(loop, reference)
         self.kp = as_gain(kp, index.size, "kp")
         self.kd = as_gain(kd, index.size, "kd")
