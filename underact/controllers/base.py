@@ -39,8 +39,20 @@ class Controller(ABC):
         self._state_shape = (system.n,)
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Active torques at time ``t`` and state ``(q, v)``."""
-        q, v = self.checked_state(q, v)
+        """Active torques at time ``t`` and state ``(q, v)``.
+
+        ``q`` and ``v`` go on as given when they are float arrays of n entries
+        (checked by a few attribute compares: this runs at every control
+        step), else through :meth:`System.check_state`, which converts
+        sequences and raises :class:`InputError` naming what is wrong. The
+        compiled laws index without bounds checks, so nothing else reaches them.
+        """
+        try:
+            fits = q.shape == v.shape == self._state_shape and q.dtype is FLOAT and v.dtype is FLOAT
+        except AttributeError:
+            fits = False
+        if not fits:
+            q, v = self.system.check_state(q, v)
         return self._control(t, q, v)
 
     def _control(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -52,19 +64,6 @@ class Controller(ABC):
         if saturate(tau, self.torque_limit, self.peak_demand):
             self.saturation_count += 1
         return tau
-
-    def checked_state(self, q, v) -> tuple[np.ndarray, np.ndarray]:
-        """``q`` and ``v`` as given when they are float arrays of n entries (the
-        hot path: a few attribute compares), else through
-        :meth:`System.check_state`, which converts sequences and raises
-        :class:`InputError` naming what is wrong. The compiled laws index
-        without bounds checks, so nothing else reaches them."""
-        try:
-            if q.shape == v.shape == self._state_shape and q.dtype is FLOAT and v.dtype is FLOAT:
-                return q, v
-        except AttributeError:
-            pass
-        return self.system.check_state(q, v)
 
     @abstractmethod
     def compute(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -250,15 +250,15 @@ def noncollocated_torque(M, b, v1, passive, active, tol2, posture_accel, use_pos
 
 @inlined
 def noncollocated_control(q, v, M, b, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active,
-                          tol2, posture, posture_kp, posture_kd, posture_wrap, use_posture,
-                          gram, y, w, v1, v2, tau):
+                          tol2, posture, posture_wrap, use_posture, gram, y, w, v1, v2, tau):
     """The outer loop on the passive joints into ``v1``, the posture
     acceleration ``w = posture_kp (posture - q2) - posture_kd q2dot`` (when
-    ``use_posture``), then :func:`noncollocated_torque`; returns its smallest
+    ``use_posture``; ``posture`` (3, m) holds the posture, posture_kp and
+    posture_kd), then :func:`noncollocated_torque`; returns its smallest
     eigenvalue of M12 M12^T."""
     outer_loop_command(q, v, ref_q, ref_v, ref_a, kp, kd, passive, wrap, tracking, v1)
-    if use_posture:  # the realizable law reads no reference derivatives: pass posture for them
-        outer_loop_command(q, v, posture, posture, posture, posture_kp, posture_kd, active,
+    if use_posture:  # the realizable law reads no reference derivatives: pass the posture for them
+        outer_loop_command(q, v, posture[0], posture[0], posture[0], posture[1], posture[2], active,
                            posture_wrap, False, w)
     return noncollocated_torque(M, b, v1, passive, active, tol2, w, use_posture, gram, y, v2, tau)
 
@@ -271,21 +271,19 @@ def noncollocated_work(l, m):
 
 @kernel
 def noncollocated_control_packed(q, v, M, b, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive,
-                                 active, tol2, posture, posture_kp, posture_kd, posture_wrap,
-                                 use_posture, work, tau):
+                                 active, tol2, posture, posture_wrap, use_posture, work, tau):
     """:func:`noncollocated_control` with its buffers in one array from
     :func:`noncollocated_work` (v1 in its first l entries afterwards)."""
     l, m = passive.size, active.size
     return noncollocated_control(
         q, v, M, b, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active, tol2, posture,
-        posture_kp, posture_kd, posture_wrap, use_posture, work[2 * l + 2 * m:].reshape((l, l)),
+        posture_wrap, use_posture, work[2 * l + 2 * m:].reshape((l, l)),
         work[l + 2 * m:2 * l + 2 * m], work[l + m:l + 2 * m], work[:l], work[l:l + m], tau)
 
 
 @kernel
 def noncollocated_controls(Q, V, M, B, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active,
-                           tol2, posture, posture_kp, posture_kd, posture_wrap, use_posture,
-                           V1, smallest, tau):
+                           tol2, posture, posture_wrap, use_posture, V1, smallest, tau):
     """:func:`noncollocated_control` for each row of stacked states;
     ``smallest`` receives each state's smallest eigenvalue of M12 M12^T."""
     l, m = passive.size, active.size
@@ -293,8 +291,7 @@ def noncollocated_controls(Q, V, M, B, ref_q, ref_v, ref_a, kp, kd, wrap, tracki
     for k in range(Q.shape[0]):
         smallest[k] = noncollocated_control(
             Q[k], V[k], M[k], B[k], ref_q[k], ref_v[k], ref_a[k], kp, kd, wrap, tracking, passive,
-            active, tol2, posture, posture_kp, posture_kd, posture_wrap, use_posture, gram, y, w, V1[k],
-            v2, tau[k])
+            active, tol2, posture, posture_wrap, use_posture, gram, y, w, V1[k], v2, tau[k])
 
 
 @inlined

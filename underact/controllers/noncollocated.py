@@ -86,9 +86,10 @@ class NonCollocatedPFL(ModelBasedController):
         self.posture_kp = as_gain(posture_kp, m, "posture_kp")
         self.posture_kd = as_gain(posture_kd, m, "posture_kd")
         self._tol2 = self.singular_tol ** 2
+        posture_settings = np.vstack([np.zeros(m) if posture is None else posture,
+                                      self.posture_kp, self.posture_kd])
         self._arguments = (*outer.arguments, system.passive_index, system.active_index, self._tol2,
-                           np.zeros(m) if posture is None else posture, self.posture_kp, self.posture_kd,
-                           angle_flags(system, system.active_index), posture is not None)
+                           posture_settings, angle_flags(system, system.active_index), posture is not None)
         work = noncollocated_work(l, m)
         work[:] = 0.0
         self._arguments_and_work = (*self._arguments, work)
