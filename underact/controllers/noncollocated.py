@@ -108,14 +108,15 @@ class NonCollocatedPFL(ModelBasedController):
         if self.singular_count == 0:
             warnings.warn(
                 f"M12 near-singular at t = {t:.4f}, q = {q.tolist()}: using a damped "
-                "pseudo-inverse (q1dd only approximates v1)", UnderactWarning, stacklevel=5)
+                "pseudo-inverse (q1dd only approximates v1)", UnderactWarning, stacklevel=6)
         self.singular_count += count
 
     def law(self, t, q, v, M, b):
         ref_q, ref_v, ref_a = self.reference.evaluate(t, q, v, M)
         if q.ndim == 1:
             tau = np.empty(self.system.n_active)
-            smallest = noncollocated_control_packed(q, v, M, b, ref_q, ref_v, ref_a, *self._arguments_and_work, tau)
+            smallest = noncollocated_control_packed(q, v, M, b, ref_q, ref_v, ref_a,
+                                                    *self._arguments_and_work, tau)
             self.last_v1 = self._v1
             if smallest < self._tol2:
                 self._near_singular(t, q, smallest, 1)

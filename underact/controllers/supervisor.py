@@ -42,9 +42,6 @@ class Supervisor(Controller):
         self.mode = "swing-up"
         self.switch_times: list[float] = []
 
-    def _control(self, t, q, v):
-        # each wrapped controller saturates with its own limit
-        return self.compute(t, q, v)
 
     @property
     def torque_limit(self):
@@ -78,6 +75,9 @@ class Supervisor(Controller):
             self.switch_times.append(float(t))
         active = self.balance if self.mode == "balance" else self.swing_up
         return active._control(t, q, v)  # (q, v) checked once, by this call
+
+    # each wrapped controller saturates with its own limit: the call is the law
+    _control = compute
 
     def reset(self) -> None:
         super().reset()
