@@ -41,6 +41,8 @@ def controllers(system):
     yield ua.NonCollocatedPFL(system, kp=20, kd=5)
     yield ua.LQR(system, torque_limit=3.0)
     yield ua.swing_up(system)
+    if system.passive_index[0] == 0:  # the recipe refuses a passive joint above the base
+        yield ua.swing_up(system, method="noncollocated")  # HomoclinicReference given the batch's M
 
 
 @pytest.mark.parametrize("N", [1, 5])

@@ -20,9 +20,10 @@ import pinocchio as pin
 from ..dynamics import BatchDynamics
 from ..exceptions import InputError
 from ..system import System
-from .base import checked_states
+from .base import as_gain, checked_states
 from .kernels import (arctan_position, arctan_positions, energy_shaping_position, energy_shaping_positions,
                       gravity_ratio, locked_velocity)
+from .scaling import natural_frequency
 
 __all__ = [
     "Reference",
@@ -118,7 +119,6 @@ class ArctanReference(Reference):
     has_derivatives = False
 
     def __init__(self, system: System, alpha, gain: float = 1.0, driver=None) -> None:
-        from .base import as_gain
 
         self.system = system
         self.alpha = as_gain(alpha, system.n_active, "alpha")
@@ -244,8 +244,6 @@ class EnergyShapingReference(Reference):
         center=None,
         nudge: float = 0.05,
     ) -> None:
-        from .base import as_gain
-        from .scaling import natural_frequency
 
         self.system = system
         self.alpha = as_gain(alpha, system.n_active, "alpha")
@@ -458,7 +456,6 @@ class HomoclinicReference(Reference):
 
     def __init__(self, system: System, alpha: float, goal: np.ndarray, gain: float = 3.0,
                  nudge: float = 0.05, samples: int = 721) -> None:
-        from .scaling import natural_frequency
 
         if system.n_passive != 1 or system.n_active != 1 or not system.is_angle[system.active_index[0]]:
             raise InputError(
@@ -520,26 +517,36 @@ class HomoclinicReference(Reference):
         """H of (50) at (q, v), 0 on the goal's homoclinic orbit."""
         return _rows(lambda qi, vi: np.float64(self._energy_and_velocity(qi, vi)[0]), q, v)
 
-    def _energy_and_velocity(self, q: np.ndarray, v: np.ndarray) -> tuple[float, float]:
-        """H and the locked velocity u at one state (q2 wrapped onto the grid)."""
+    def _energy_and_velocity(self, q: np.ndarray, v: np.ndarray,
+                             M: np.ndarray | None = None) -> tuple[float, float]:
+        """H and the locked velocity u at one state (q2 wrapped onto the grid);
+        M, the mass matrix at q, is computed when not given."""
         system, ix = self.system, self.system.blocks
-        M = pin.crba(system.model, system.data, system.to_pinocchio(q))
+        if M is None:
+            M = pin.crba(system.model, system.data, system.to_pinocchio(q))
         momentum = float(M[ix.pp][0] @ v[ix.p] + M[ix.pa][0] @ v[ix.a])
         grid = self._grid
         x = grid[0] + np.remainder(q[system.active_index][0] - grid[0], 2.0 * np.pi)
         a, mu, W = (np.interp(x, grid, table) for table in (self._a, self._mu, self._W))
         return 0.5 * mu * (momentum / a) ** 2 + W, momentum / M[ix.pp][0, 0]
 
-    def _position(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    def _position(self, q: np.ndarray, v: np.ndarray, M: np.ndarray | None) -> np.ndarray:
         """q1d at one state."""
-        energy, u = self._energy_and_velocity(q, v)
+        energy, u = self._energy_and_velocity(q, v, M)
         deficit = -energy / self.depth
         drive = u / self.w0 + self.nudge
         offset = self.sign * self._scaled_alpha * np.arctan(self.gain * deficit * drive)
         return self.goal[self.system.passive_index] + offset
 
     def __call__(self, t, q, v):
-        return _rows(self._position, q, v), self._zeros, self._zeros
+        return self.evaluate(t, q, v, None)
+
+    def evaluate(self, t, q, v, M):
+        # the controller's M: no second CRBA per control step
+        if q.ndim == 1:
+            return self._position(q, v, M), self._zeros, self._zeros
+        rows = zip(q, v, [None] * len(q) if M is None else M)
+        return np.array([self._position(*row) for row in rows]), self._zeros, self._zeros
 
     def __repr__(self) -> str:
         return f"HomoclinicReference(alpha={self.alpha:g}, gain={self.gain:g}, nudge={self.nudge:g})"
