@@ -12,7 +12,7 @@ from conftest import ROOT
 def test_benchmark_quick_mode_writes_every_row(tmp_path):
     out = tmp_path / "bench.json"
     done = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_controllers.py"), "--quick",
-                           "--json", str(out)], capture_output=True, text=True, timeout=600)
+                           "--json", str(out)], check=False, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     result = json.loads(out.read_text())
     assert result["quick"] is True and result["machine"]["cores"] >= 1
@@ -28,3 +28,14 @@ def test_benchmark_quick_mode_writes_every_row(tmp_path):
         if r["group"] != "drake":
             assert r["value"] > 0, r
     assert "CollocatedPFL" in done.stdout and "machine:" in done.stdout
+
+
+def test_breakdown_quick_mode_prints_every_piece():
+    done = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "breakdown.py"), "--quick"],
+                          check=False, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    sections = done.stdout.split("\n\n")
+    titles = ("Acrobot CollocatedPFL call", "Single swing-up, per 1 ms step", "Batched swing-up, per 1 ms step")
+    for title in titles:
+        section = next(s for s in sections if title in s)
+        assert "the rest" in section and ("pin.aba" in section or "pin.crba" in section), section
