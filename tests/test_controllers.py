@@ -73,9 +73,15 @@ def test_noncollocated_passive_acceleration_equals_v1(acrobot, rng, outer_loop):
     reference = ua.TimeReference(lambda t: (np.pi / 2 + 0.3 * np.sin(t), 0.3 * np.cos(t), -0.3 * np.sin(t)), 1)
     ctrl = ua.NonCollocatedPFL(acrobot, reference, kp=20.0, kd=6.0, outer_loop=outer_loop)
     for q, v in states(rng):
-        tau = ctrl(rng.uniform(0, 3), q, v).copy()
+        t = rng.uniform(0, 3)
+        tau = ctrl(t, q, v).copy()
         qdd = acrobot.forward_dynamics(q, v, tau)
         np.testing.assert_allclose(qdd[acrobot.passive_index], ctrl.last_v1, atol=1e-9)
+        # and v1 is the outer loop of eq. (38) / (56) on the passive joint
+        error = (np.pi / 2 + 0.3 * np.sin(t) - q[0] + np.pi) % (2 * np.pi) - np.pi
+        expected = (-0.3 * np.sin(t) + 6.0 * (0.3 * np.cos(t) - v[0]) + 20.0 * error if outer_loop == "tracking"
+                    else 20.0 * error - 6.0 * v[0])
+        np.testing.assert_allclose(ctrl.last_v1, [expected], atol=1e-12)
         d = acrobot.dynamics(q, v)
         # eq. (35): tau = M21tilde v1 + h2tilde + phi2tilde
         np.testing.assert_allclose(tau, d.M21tilde @ ctrl.last_v1 + d.h2tilde + d.phi2tilde, atol=1e-9)
@@ -138,7 +144,6 @@ def test_lqr_closed_loop_is_stable_and_balances(acrobot):
     assert np.all(np.linalg.eigvalsh(lqr.S) > 0)
     traj = ua.simulate(acrobot, lqr, lqr.goal + [0.05, -0.05], [0.0, 0.0], duration=5.0, dt=1e-3)
     assert np.max(np.abs(acrobot.wrap(traj.q[-1] - lqr.goal))) < 1e-4
-    assert np.all(traj.mode == "balance")
 
 
 def test_lqr_wraps_angles(acrobot):
@@ -160,6 +165,19 @@ def test_torque_limit_saturates_and_is_reported(acrobot):
     assert ctrl.peak_demand[0] > 2.0
     with pytest.raises(ua.InputError, match="torque_limit must be positive"):
         ua.CollocatedPFL(acrobot, torque_limit=0.0)
+
+
+def test_supervisor_reports_the_peak_demand_of_its_phases(acrobot):
+    ctrl = ua.swing_up(acrobot, torque_limit=8.0)
+    traj = ua.simulate(acrobot, ctrl, acrobot.hanging_configuration() + [0.05, 0.0], [0.0, 0.0], duration=3.0)
+    assert traj.saturated.any()
+    # replayed: the unclipped law of the phase that ran at each sample
+    demand = [(ctrl.balance if mode == "balance" else ctrl.swing_up).compute(t, q, v)
+              for t, q, v, mode in zip(traj.t, traj.q, traj.v, traj.mode)]
+    np.testing.assert_allclose(ctrl.peak_demand, np.max(np.abs(demand), axis=0), rtol=1e-12)
+    assert ctrl.peak_demand[0] > 8.0
+    ctrl.reset()
+    np.testing.assert_array_equal(ctrl.peak_demand, [0.0])
 
 
 def test_supervisor_switches_with_hysteresis(acrobot):

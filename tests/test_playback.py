@@ -329,7 +329,8 @@ def test_animation_has_one_frame_per_tick_over_the_whole_run(acrobot, tmp_path):
         position = track(clip, "position")
         assert [key["time"] for key in position["keys"]] == list(range(frames))
         assert [key["time"] for key in track(clip, "quaternion")["keys"]] == list(range(frames))
-        assert abs((frames - 1) / fps - run.duration) <= 0.5 / fps
+        # the last frame is within half a frame of the run's end: the clip covers the whole run
+        assert abs(position["keys"][-1]["time"] / fps - run.duration) <= 0.5 / fps
         np.testing.assert_allclose([key["value"] for key in position["keys"]],
                                    [frame[joint] for frame in expected], atol=1e-9)
 

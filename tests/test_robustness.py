@@ -83,12 +83,16 @@ def test_each_effect_changes_the_plant_or_the_signals_and_not_the_controller_mod
 def test_a_heavier_link_changes_the_plant_dynamics_only(acrobot):
     controller = ua.swing_up(acrobot)
     q, v, tau = np.array([0.4, -0.8]), np.array([1.5, -2.0]), np.array([0.3])
+    nominal_qdd = acrobot.forward_dynamics(q, v, tau)
+    assert acrobot.model.inertias[2].mass == 1.0  # Table 1
     plant, _ = Perturbation("mass", 1.25, link=2).apply(SystemSpec.of(acrobot), acrobot, controller,
                                                         np.random.SeedSequence(0), 1.0)
-    assert plant.model.inertias[2].mass == pytest.approx(1.25 * acrobot.model.inertias[2].mass)
-    assert not np.allclose(plant.forward_dynamics(q, v, tau), acrobot.forward_dynamics(q, v, tau))
+    assert plant.model.inertias[2].mass == pytest.approx(1.25)
+    assert not np.allclose(plant.forward_dynamics(q, v, tau), nominal_qdd)
+    # the controller's model, shared with the nominal system, is untouched
     assert controller.system is acrobot
-    assert controller.system.model.inertias[2].mass == acrobot.model.inertias[2].mass
+    assert acrobot.model.inertias[2].mass == 1.0
+    np.testing.assert_array_equal(acrobot.forward_dynamics(q, v, tau), nominal_qdd)
 
 
 def test_system_spec_survives_pickling_exactly(acrobot):

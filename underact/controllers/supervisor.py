@@ -60,6 +60,16 @@ class Supervisor(Controller):
     def saturation_count(self, value) -> None:
         pass
 
+    @property
+    def peak_demand(self) -> np.ndarray:
+        """The larger of the wrapped controllers' peak unclipped |tau| (zero
+        for one without a limit, which tracks none)."""
+        return np.maximum(self.swing_up.peak_demand, self.balance.peak_demand)
+
+    @peak_demand.setter
+    def peak_demand(self, value) -> None:  # kept by the wrapped controllers
+        pass
+
     def next_balancing(self, cost, balancing):
         """Whether to balance next, from the cost-to-go and whether balancing now
         (Python scalars, or arrays with one entry per state): enter below
