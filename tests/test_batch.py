@@ -26,11 +26,14 @@ def test_batched_dynamics_equal_single_state(system, rng, N):
     Q, V = random_batch(rng, N)
     tau = rng.uniform(-2, 2, (N, 1))
     M, b = batch.terms(Q, V)
+    bias, gravity = batch.bias(Q, V), batch.gravity(Q)
     accelerations = batch.accelerations(Q, V, tau)
     for i in range(N):
         d = system.dynamics(Q[i], V[i])
         np.testing.assert_allclose(M[i], d.M, atol=1e-10)
         np.testing.assert_allclose(b[i], d.h + d.phi, atol=1e-10)
+        np.testing.assert_allclose(bias[i], d.h + d.phi, atol=1e-10)
+        np.testing.assert_allclose(gravity[i], d.phi, atol=1e-10)
         np.testing.assert_allclose(accelerations[i], system.forward_dynamics(Q[i], V[i], tau[i]), atol=1e-10)
 
 
@@ -64,10 +67,13 @@ def test_batched_simulation_equals_single_runs(acrobot, rng):
     controller = ua.swing_up(acrobot)
     runs = simulate_batch(acrobot, controller, Q0, V0, duration=0.3, dt=1e-3, record_every=50)
     assert runs.q.shape == (7, 3, 2) and runs.t[-1] == pytest.approx(0.3)
+    assert repr(runs) == "BatchTrajectory(3 runs x 7 samples, t = 0..0.3 s, n = 2)"
     for i in range(3):
         single = ua.simulate(acrobot, controller, Q0[i], V0[i], duration=0.3, dt=1e-3)
         np.testing.assert_allclose(runs.q[:, i], single.q[::50], atol=1e-10)
         np.testing.assert_allclose(runs.tau[:, i], single.tau[::50], atol=1e-10)
+        np.testing.assert_allclose(runs.final_states()[0][i], single.q[-1], atol=1e-10)
+        np.testing.assert_allclose(runs.final_states()[1][i], single.v[-1], atol=1e-10)
 
 
 def test_batched_supervisor_switches_per_state(acrobot):
@@ -100,6 +106,11 @@ def test_batched_input_errors(acrobot):
         control_batch(ua.LQR(gymnast), 0.0, np.zeros((4, 2)), np.zeros((4, 2)), batch)
     with pytest.raises(ua.InputError, match="built for .*gymnast.urdf.*n = 3"):
         simulate_batch(acrobot, ua.LQR(gymnast), np.zeros((4, 2)), np.zeros((4, 2)), duration=0.01)
+    # the step arguments are checked as simulate checks them
+    for kwargs, message in ((dict(duration=0.0105), "whole number"), (dict(duration="long"), "duration must be a number"),
+                            (dict(dt=-1e-3), "dt must be positive")):
+        with pytest.raises(ua.InputError, match=message):
+            simulate_batch(acrobot, ua.LQR(acrobot), np.zeros((4, 2)), np.zeros((4, 2)), **{"duration": 0.01, **kwargs})
 
 
 def test_batched_paths_on_a_damped_chain_with_a_split_partition(rng):

@@ -209,9 +209,15 @@ def test_acrobot_model_is_table_1(acrobot, rng):
             np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-14, atol=1e-14)
 
 
-def test_pendubot_is_the_acrobot_with_the_other_joint_passive():
-    pendubot = models.acrobot(passive=1)
-    assert pendubot.passive_joints == ("elbow",) and pendubot.active_joints == ("shoulder",)
+def test_pendubot_is_the_acrobot_with_the_other_joint_passive(pendubot, rng):
+    built = models.acrobot(passive=1)
+    assert built.passive_joints == ("elbow",) and built.active_joints == ("shoulder",)
+    for _ in range(5):  # the same dynamics as the bundled urdf/pendubot.urdf, partitioned the other way
+        q, v = rng.uniform(-np.pi, np.pi, 2), rng.uniform(-3, 3, 2)
+        a, b = pendubot.dynamics(q, v), built.dynamics(q, v)
+        for name in ("M", "h", "phi", "M11", "M12", "M22", "h1", "phi2"):
+            np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-14, atol=1e-14)
+        np.testing.assert_allclose(b.M11, [[b.M[1, 1]]], rtol=1e-15)
 
 
 def test_urdf_text_marks_the_active_joints_with_transmissions(tmp_path, rng):

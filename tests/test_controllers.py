@@ -319,11 +319,14 @@ def test_to_pinocchio_refuses_a_configuration_of_the_wrong_length(acrobot):
 
 def test_references_and_the_cost_to_go_check_shapes(acrobot):
     """Their kernels index without bounds checks too."""
-    references = [ua.ArctanReference(acrobot, alpha=1.0), ua.swing_up(acrobot).swing_up.reference]
+    references = [ua.ArctanReference(acrobot, alpha=1.0), ua.swing_up(acrobot).swing_up.reference,
+                  ua.swing_up(acrobot, method="noncollocated").swing_up.reference]
     for reference in references:
         with pytest.raises(ua.InputError, match=r"states must be \(2,\) or \(N, 2\).*q \(3,\)"):
             reference(0.0, np.zeros(3), np.zeros(3))
-        # and a stack of the right width is fine
+        # and a stack of the right width, or a list for one state, is fine
         assert reference(0.0, np.zeros((4, 2)), np.zeros((4, 2)))[0].shape == (4, 1)
+        np.testing.assert_array_equal(reference(0.0, [0.1, 0.2], [0.0, 0.3])[0],
+                                      reference(0.0, np.array([0.1, 0.2]), np.array([0.0, 0.3]))[0])
     with pytest.raises(ua.InputError, match=r"q \(4, 1\) and v \(4, 1\)"):
         ua.LQR(acrobot).cost_to_go(np.zeros((4, 1)), np.zeros((4, 1)))

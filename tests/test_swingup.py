@@ -123,16 +123,22 @@ def test_energy_shaping_reference_equals_its_closed_form_on_the_acrobot(acrobot,
     w0 = np.sqrt(acrobot.gravity / 1.0)  # L: the COM radius, (m1 lc1 + m2 (l1 + lc2)) / (m1 + m2) = 1 m
     E_goal, E_low = acrobot.potential_energy(goal), acrobot.potential_energy(hanging)
     Q, V = rng.uniform(-np.pi, np.pi, (6, 2)), rng.uniform(-3.0, 3.0, (6, 2))
-    expected = []
+    expected, deficits = [], []
     for q, v in zip(Q, V):
         M = acrobot.dynamics(q, v).M
         momentum = M[0] @ v
         u = momentum / M[0, 0]
         deficit = (E_goal - 0.5 * momentum * u - acrobot.potential_energy(q)) / (E_goal - E_low)
+        deficits.append(deficit)
         expected.append(2 * alpha / np.pi * np.arctan(gain * deficit * (u / w0 + nudge)))
         np.testing.assert_allclose(reference(0.0, q, v)[0], [expected[-1]], rtol=1e-10)
         np.testing.assert_allclose(reference.evaluate(0.0, q, v, M)[0], [expected[-1]], rtol=1e-10)
+        assert reference.energy_deficit(q, v) == pytest.approx(deficit, rel=1e-10, abs=1e-12)
     np.testing.assert_allclose(reference(0.0, Q, V)[0][:, 0], expected, rtol=1e-10)
+    np.testing.assert_allclose(reference.energy_deficit(Q, V), deficits, rtol=1e-10, atol=1e-12)
+    # 1 hanging still, 0 at rest at the goal
+    assert reference.energy_deficit(hanging, [0.0, 0.0]) == pytest.approx(1.0, abs=1e-12)
+    assert reference.energy_deficit(goal, [0.0, 0.0]) == pytest.approx(0.0, abs=1e-12)
 
 
 def test_zero_dynamics_energy_is_conserved_on_the_manifold(acrobot):

@@ -20,7 +20,7 @@ from .controllers import LQR, Supervisor
 from .controllers.base import Controller, ModelBasedController
 from .dynamics import BatchDynamics
 from .exceptions import InputError, SimulationError
-from .simulate import _check_controller
+from .simulate import _check_controller, _check_steps
 from .system import System
 
 __all__ = ["BatchDynamics", "BatchTrajectory", "control_batch", "simulate_batch"]
@@ -106,9 +106,8 @@ def simulate_batch(system: System, controller: Controller, Q0, V0, duration: flo
     dynamics = BatchDynamics(system, threads)
     Q, V = dynamics.check_states(Q0, V0)
     Q, V = Q.copy(), V.copy()
-    if not (np.isfinite(duration) and duration > 0 and np.isfinite(dt) and dt > 0):
-        raise InputError(f"duration and dt must be positive, got {duration} and {dt}")
-    steps = int(round(duration / dt))
+    dt = _check_steps(duration, dt, None, 1)[0]
+    steps = int(round(float(duration) / dt))
     record_every = max(1, int(record_every))
     controller.reset()
     balancing = np.zeros(len(Q), dtype=bool)

@@ -127,7 +127,7 @@ def latency_rows(quick: bool) -> list[Row]:
 
 
 def simulation_rows(quick: bool) -> list[Row]:
-    """A 10 s Acrobot swing-up at dt = 1 ms, one trajectory (1 s in quick mode)."""
+    """A 10 s Acrobot swing-up at dt = 1 ms, one trajectory (0.2 s in quick mode)."""
     from .recipes import swing_up
 
     system = load(ROOT / "urdf" / "acrobot.urdf", gravity=9.8)

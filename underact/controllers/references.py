@@ -539,7 +539,7 @@ class HomoclinicReference(Reference):
         return self.goal[self.system.passive_index] + offset
 
     def __call__(self, t, q, v):
-        return self.evaluate(t, q, v, None)
+        return self.evaluate(t, *checked_states(self.system, q, v), None)
 
     def evaluate(self, t, q, v, M):
         # the controller's M: no second CRBA per control step
