@@ -29,6 +29,18 @@ def pendubot() -> ua.System:
 
 
 @pytest.fixture
+def weak_acrobot(tmp_path) -> ua.System:
+    """The Acrobot with I2 = 0.2 < m2 lc2 (l1 - lc2) = 0.25: strong inertial
+    coupling (30) fails, m12 = 0.45 + 0.5 cos q2 vanishing."""
+    text = (URDF / "acrobot.urdf").read_text()
+    weak = text.replace('iyy="1.0" iyz="0" izz="1.0"', 'iyy="0.2" iyz="0" izz="0.2"')
+    assert weak != text
+    path = tmp_path / "weak_acrobot.urdf"
+    path.write_text(weak)
+    return ua.load(path, gravity=9.8)
+
+
+@pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
 

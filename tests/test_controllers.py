@@ -9,14 +9,6 @@ import underact as ua
 from conftest import URDF
 
 
-def weak_acrobot(tmp_path) -> ua.System:
-    """The Acrobot with I2 = 0.2 < m2 lc2 (l1 - lc2) = 0.25: coupling fails."""
-    text = (URDF / "acrobot.urdf").read_text().replace('iyy="1.0" iyz="0" izz="1.0"', 'iyy="0.2" iyz="0" izz="0.2"')
-    path = tmp_path / "weak_acrobot.urdf"
-    path.write_text(text)
-    return ua.load(path, gravity=9.8)
-
-
 def states(rng, count=40):
     for _ in range(count):
         yield rng.uniform(-np.pi, np.pi, 2), rng.uniform(-4, 4, 2)
@@ -96,8 +88,8 @@ def test_coupling_holds_for_table_1(acrobot):
     assert abs(abs(report.worst_configuration[1]) - np.pi) < 1e-3
 
 
-def test_coupling_fails_when_I2_is_small(tmp_path):
-    system = weak_acrobot(tmp_path)
+def test_coupling_fails_when_I2_is_small(weak_acrobot):
+    system = weak_acrobot
     report = ua.inertial_coupling(system)
     assert not report.holds
     assert report.min_singular_value < 1e-6
@@ -124,8 +116,8 @@ def test_noncollocated_refuses_more_passive_than_active(tmp_path):
         ua.NonCollocatedPFL(system)
 
 
-def test_noncollocated_damps_near_singular_M12(tmp_path):
-    system = weak_acrobot(tmp_path)
+def test_noncollocated_damps_near_singular_M12(weak_acrobot):
+    system = weak_acrobot
     ctrl = ua.NonCollocatedPFL(system, check_coupling=False, singular_tol=0.05)
     q_bad = np.array([0.0, np.arccos(-0.9)])
     with pytest.warns(ua.UnderactWarning, match="near-singular"):

@@ -20,7 +20,7 @@ from underact.zero_dynamics import (
     phase_portrait,
 )
 
-from conftest import TABLE1, URDF
+from conftest import TABLE1
 
 P = TABLE1
 FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig9")
@@ -239,16 +239,9 @@ def test_state_of_the_wrong_size(upright_zd):
         upright_zd(0.0, [0.0, 0.0, 0.0])
 
 
-def test_noncollocated_needs_strong_inertial_coupling(tmp_path):
-    """I2 = 0.2 < m2 lc2 (l1 - lc2) = 0.25: m12 = 0.45 + 0.5 cos q2 vanishes."""
-    text = (URDF / "acrobot.urdf").read_text()
-    weak = text.replace('iyy="1.0" iyz="0" izz="1.0"', 'iyy="0.2" iyz="0" izz="0.2"')
-    assert weak != text
-    path = tmp_path / "weak_acrobot.urdf"
-    path.write_text(weak)
-    system = ua.load(path, gravity=9.8)
+def test_noncollocated_needs_strong_inertial_coupling(weak_acrobot):
     with pytest.raises(CouplingError, match="strong inertial coupling"):
-        NonCollocatedZeroDynamics(system)
+        NonCollocatedZeroDynamics(weak_acrobot)
 
 
 # -- the reproduction ------------------------------------------------------

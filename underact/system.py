@@ -21,7 +21,7 @@ from .annotations import declared_active_joints, read_urdf, resolve_partition
 from .dynamics import BlockIndex, PartitionedDynamics, interleave_cos_sin
 from .exceptions import InputError, ModelError
 
-__all__ = ["System", "JointInfo", "load"]
+__all__ = ["System", "JointInfo", "load", "wrap_angles"]
 
 _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 _CONTINUOUS = {
@@ -268,9 +268,7 @@ class System:
 
     def wrap(self, dq: np.ndarray) -> np.ndarray:
         """Wrap the angular entries of a configuration difference to [-pi, pi)."""
-        out = np.array(dq, dtype=float)
-        out[..., self.is_angle] = (out[..., self.is_angle] + np.pi) % (2 * np.pi) - np.pi
-        return out
+        return wrap_angles(dq, self.is_angle)
 
     # -- validation ------------------------------------------------------
 
@@ -530,3 +528,11 @@ def _joint_info(model: pin.Model, j: int, kind: str, passive: bool) -> JointInfo
         if np.isfinite(lo) and np.isfinite(up) and up > lo and max(abs(lo), abs(up)) < 1e10:
             lower, upper = lo, up
     return JointInfo(model.names[j], kind, passive, lower, upper, float(model.damping[iv]))
+
+
+def wrap_angles(x, angles: np.ndarray, lower: float = -np.pi) -> np.ndarray:
+    """Copy of ``x`` (one state or rows of states) with the columns flagged
+    in ``angles`` wrapped to ``[lower, lower + 2 pi)``."""
+    out = np.array(x, dtype=float)
+    out[..., angles] = (out[..., angles] - lower) % (2 * np.pi) + lower
+    return out

@@ -49,7 +49,7 @@ from .controllers.outer_loop import check_reference
 from .controllers.references import ArctanReference, ConstantReference, Reference
 from .coupling import require_coupling
 from .exceptions import InputError, SimulationError
-from .system import System
+from .system import System, wrap_angles
 
 __all__ = [
     "ZeroDynamics",
@@ -72,14 +72,6 @@ _SUFFIXES = ("", "_dot", "_ddot")
 #: that balance truncation against round-off (errors ~1e-8 and ~1e-10).
 _STEP_SECOND = 1e-4
 _STEP_FIRST = 1e-5
-
-
-def wrap_angles(x: np.ndarray, angles: np.ndarray, lower: float = -np.pi) -> np.ndarray:
-    """Copy of ``x`` with the columns flagged in ``angles`` wrapped to
-    ``[lower, lower + 2 pi)``."""
-    out = np.array(x, dtype=float)
-    out[..., angles] = (out[..., angles] - lower) % (2 * np.pi) + lower
-    return out
 
 
 class ZeroDynamics(ABC):
