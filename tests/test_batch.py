@@ -97,6 +97,10 @@ def test_batched_input_errors(acrobot):
 
     with pytest.raises(ua.InputError, match="Custom has no batched law"):
         control_batch(Custom(acrobot), 0.0, np.zeros((2, 2)), np.zeros((2, 2)), batch)
+    for call in (lambda f: control_batch(f, 0.0, np.zeros((2, 2)), np.zeros((2, 2)), batch),
+                 lambda f: simulate_batch(acrobot, f, np.zeros((2, 2)), np.zeros((2, 2)), duration=0.01)):
+        with pytest.raises(ua.InputError, match="needs an underact Controller"):
+            call(lambda t, q, v: np.zeros(1))
     # the compiled laws index without bounds checks: wrong shapes never reach them
     for controller in (ua.LQR(acrobot), ua.CollocatedPFL(acrobot)):
         with pytest.raises(ua.InputError, match=r"\(N, 2\).*Q \(4, 1\)"):

@@ -16,8 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .controllers import LQR, Supervisor
-from .controllers.base import Controller, ModelBasedController
+from .controllers.base import Controller
 from .dynamics import BatchDynamics
 from .exceptions import InputError, SimulationError
 from .simulate import _check_controller, _check_steps
@@ -40,6 +39,7 @@ def control_batch(controller: Controller, t: float, Q: np.ndarray, V: np.ndarray
         ``Q``/``V`` are not finite (N, n) arrays for the controller's
         system, or the controller has no batched law.
     """
+    _require_controller(controller)
     Q, V = dynamics.check_states(Q, V)
     if controller.system.n != dynamics.system.n:
         raise InputError(f"controller {type(controller).__name__} is for n = {controller.system.n} "
@@ -51,22 +51,15 @@ def control_batch(controller: Controller, t: float, Q: np.ndarray, V: np.ndarray
 
 def _control_batch(controller: Controller, t: float, Q: np.ndarray, V: np.ndarray,
                    dynamics: BatchDynamics, balancing: np.ndarray) -> np.ndarray:
-    """:func:`control_batch` on states already checked (the simulation loop)."""
-    if isinstance(controller, Supervisor):
-        cost = controller.balance._cost_to_go(Q, V)
-        balancing[:] = controller.next_balancing(cost, balancing)
-        swing = _control_batch(controller.swing_up, t, Q, V, dynamics, balancing)
-        balance = _control_batch(controller.balance, t, Q, V, dynamics, balancing)
-        return np.where(balancing[:, None], balance, swing)
-    if isinstance(controller, LQR):
-        return controller.saturate(controller.law(t, Q, V))
-    if isinstance(controller, ModelBasedController):
-        M, b = dynamics.terms(Q, V)
-        return controller.saturate(controller.law(t, Q, V, M, b))
-    raise InputError(
-        f"{type(controller).__name__} has no batched law; batched evaluation supports "
-        "CollocatedPFL, NonCollocatedPFL, LQR and Supervisor"
-    )
+    """:func:`control_batch` on states already checked (the simulation loop):
+    each controller class runs its own batched law."""
+    return controller._batched(t, Q, V, dynamics, balancing)
+
+
+def _require_controller(controller) -> None:
+    if not isinstance(controller, Controller):
+        raise InputError(f"batched evaluation needs an underact Controller (CollocatedPFL, NonCollocatedPFL, "
+                         f"LQR or Supervisor), got {controller!r}")
 
 
 @dataclass
@@ -103,6 +96,7 @@ def simulate_batch(system: System, controller: Controller, Q0, V0, duration: flo
         A run became non-finite; the message names the run index and time.
     """
     _check_controller(controller, system)
+    _require_controller(controller)
     dynamics = BatchDynamics(system, threads)
     Q, V = dynamics.check_states(Q0, V0)
     Q, V = Q.copy(), V.copy()

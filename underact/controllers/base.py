@@ -74,6 +74,16 @@ class Controller(ABC):
         self.saturation_count = 0
         self.peak_demand[:] = 0.0
 
+    def _batched(self, t: float, Q: np.ndarray, V: np.ndarray, dynamics, balancing: np.ndarray) -> np.ndarray:
+        """Saturated torques (N, m) at checked stacked states, for
+        :mod:`underact.batch`: ``dynamics`` (a :class:`~underact.batch.BatchDynamics`)
+        supplies the terms, ``balancing`` is a Supervisor's per-state mode
+        (updated in place). A controller without a batched law refuses."""
+        raise InputError(
+            f"{type(self).__name__} has no batched law; batched evaluation supports "
+            "CollocatedPFL, NonCollocatedPFL, LQR and Supervisor"
+        )
+
     def saturate(self, tau: np.ndarray) -> np.ndarray:
         """Clip torques of any shape (..., m) to the limit, with no bookkeeping."""
         if self.torque_limit is None:
@@ -98,6 +108,10 @@ class ModelBasedController(Controller):
         system = self.system
         qp = system.to_pinocchio(q)
         return self.law(t, q, v, pin.crba(system.model, system.data, qp), system.bias(qp, v))
+
+    def _batched(self, t, Q, V, dynamics, balancing):
+        M, b = dynamics.terms(Q, V)
+        return self.saturate(self.law(t, Q, V, M, b))
 
     @abstractmethod
     def law(self, t: float, q: np.ndarray, v: np.ndarray, M: np.ndarray, b: np.ndarray) -> np.ndarray:

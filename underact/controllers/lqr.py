@@ -92,6 +92,9 @@ class LQR(Controller):
     def compute(self, t, q, v):
         return self.law(t, q, v)
 
+    def _batched(self, t, Q, V, dynamics, balancing):
+        return self.saturate(self.law(t, Q, V))
+
     def law(self, t, q, v, M=None, b=None):
         """tau_eq - K (x - x_eq) for one state or a stack (needs no dynamics terms)."""
         tau = np.empty(q.shape[:-1] + (self.system.n_active,))

@@ -89,6 +89,13 @@ class Supervisor(Controller):
     # each wrapped controller saturates with its own limit: the call is the law
     _control = compute
 
+    def _batched(self, t, Q, V, dynamics, balancing):
+        """Both laws at every state, each state's mode from its own cost-to-go."""
+        balancing[:] = self.next_balancing(self.balance._cost_to_go(Q, V), balancing)
+        swing = self.swing_up._batched(t, Q, V, dynamics, balancing)
+        balance = self.balance._batched(t, Q, V, dynamics, balancing)
+        return np.where(balancing[:, None], balance, swing)
+
     def reset(self) -> None:
         super().reset()
         self.swing_up.reset()
