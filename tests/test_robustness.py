@@ -13,18 +13,9 @@ import pytest
 import underact as ua
 from underact.cli import main
 from underact.exceptions import InputError
-from underact.robustness import (
-    EFFECTS,
-    Criterion,
-    Journal,
-    Perturbation,
-    SerialExecutor,
-    SystemSpec,
-    battery,
-    local_executor,
-    plot_battery,
-    run_all,
-)
+from underact.executors import Journal, SerialExecutor, local_executor
+from underact.perturbations import EFFECTS, Perturbation
+from underact.robustness import Criterion, SystemSpec, battery, plot_battery, run_all
 from underact.sweeps import basin, gain_sweep, plot_map
 from underact.tuning import load_gains, tune
 

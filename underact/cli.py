@@ -215,7 +215,8 @@ def _gains(args) -> dict:
 def run_robustness(args) -> int:
     from pathlib import Path
 
-    from .robustness import battery, executor_from, plot_battery
+    from .executors import executor_from
+    from .robustness import battery, plot_battery
 
     system = _load(args)
     out = Path(args.out or f"robustness-{system.model.name}")
@@ -231,7 +232,7 @@ def run_robustness(args) -> int:
 
 
 def run_tune(args) -> int:
-    from .robustness import executor_from
+    from .executors import executor_from
     from .tuning import tune
 
     system = _load(args)

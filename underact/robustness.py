@@ -8,25 +8,23 @@ delay, torque noise and lag, torque pulses). A :class:`Criterion` decides
 which runs succeed; :func:`battery` reports the success fraction per effect
 size, per category and overall.
 
-Work is cut into picklable :class:`Runs` items (the model travels as a
-Pinocchio model, the controller as a :class:`Recipe`), mapped by
-:func:`run_all` over any :class:`concurrent.futures.Executor`: a local process
-pool by default, or a cluster's, e.g. ``dask.distributed.Client(...).get_executor()``.
-Finished items are journaled as JSON lines, so an interrupted job keeps its
-results and a rerun with the same file resumes where it stopped.
+The effects themselves are in :mod:`underact.perturbations`. Work is cut
+into picklable :class:`Runs` items (the model travels as a Pinocchio model,
+the controller as a :class:`Recipe`), mapped by :func:`run_all` over any
+:class:`concurrent.futures.Executor` (:mod:`underact.executors`): a local
+process pool by default, or a cluster's, e.g.
+``dask.distributed.Client(...).get_executor()``. Finished items are
+journaled as JSON lines, so an interrupted job keeps its results and a rerun
+with the same file resumes where it stopped.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import multiprocessing
-import os
 import pickle
-import sys
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
-from contextlib import contextmanager
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import Executor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -34,38 +32,23 @@ import numpy as np
 import pinocchio as pin
 
 from .batch import BatchDynamics, control_batch, simulate_batch
-from .controllers.scaling import natural_frequency, torque_scale
+from .controllers.scaling import natural_frequency
 from .exceptions import InputError, SimulationError
+from .executors import Journal, jsonable, map_items
+from .perturbations import EFFECTS, Perturbation, find_effect
 from .recipes import METHODS, swing_up
 from .simulate import simulate
 from .system import System
 
 __all__ = [
-    "EFFECTS",
-    "CATEGORIES",
-    "Effect",
     "Criterion",
     "Recipe",
     "SystemSpec",
-    "Plant",
-    "Perturbation",
-    "VelocityNoise",
-    "TorqueNoise",
-    "ActuatorLag",
-    "MeasurementDelay",
-    "TorquePulses",
     "Runs",
     "run",
     "run_all",
-    "Journal",
-    "SerialExecutor",
-    "local_executor",
-    "executor_scope",
     "make_recipe",
     "check_starts",
-    "progress_bar",
-    "jsonable",
-    "executor_from",
     "battery",
     "BatteryResult",
     "plot_battery",
@@ -292,320 +275,6 @@ def _heights(system: System, joint: int, point: np.ndarray, Q: np.ndarray) -> np
     return out
 
 
-# -- effects: what differs between the controller's model and the plant ------
-
-
-@dataclass(frozen=True)
-class Effect:
-    """One kind of difference between model and plant.
-
-    Sizes are physical (``unit``); ``zero`` is the size with no effect.
-    Default sizes are ``fractions`` of a system scale, so they fit a small
-    robot and a large one alike: ``scale`` is one of ``"one"``, ``"torque"``
-    (M g L, N m), ``"time"`` (1/w0, s), ``"rate"`` (w0, rad/s),
-    ``"damping"`` (M g L / w0) or ``"inertia"`` (M g L / w0^2).
-    """
-
-    name: str
-    category: str
-    unit: str
-    zero: float
-    scale: str
-    fractions: tuple[float, ...]
-    per_link: bool = False
-    stochastic: bool = False
-
-    def default_sizes(self, system: System) -> tuple[float, ...]:
-        unit = _scales(system)[self.scale]
-        return tuple(float(f * unit) for f in self.fractions)
-
-    def check_sizes(self, sizes: Sequence[float]) -> tuple[float, ...]:
-        """The sizes as floats; raises :class:`InputError` for a wrong sign."""
-        arr = np.atleast_1d(np.asarray(sizes, dtype=float))
-        if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)):
-            raise InputError(f"sizes of effect {self.name!r} must be a non-empty list of numbers, got {sizes!r}")
-        if self.zero == 1.0 and np.any(arr <= 0):
-            raise InputError(f"effect {self.name!r} scales the model: its factors must be positive, "
-                             f"got {arr.tolist()}")
-        if self.zero == 0.0 and np.any(arr < 0):
-            raise InputError(f"effect {self.name!r} has sizes in {self.unit} that must be >= 0 "
-                             f"(0 = no effect), got {arr.tolist()}")
-        return tuple(arr.tolist())
-
-
-def _scales(system: System) -> dict[str, float]:
-    w0, tau = natural_frequency(system), torque_scale(system)
-    return {"one": 1.0, "torque": tau, "time": 1.0 / w0, "rate": w0, "damping": tau / w0,
-            "inertia": tau / w0**2}
-
-
-_FACTORS = (0.75, 0.875, 1.125, 1.25)
-
-EFFECTS: dict[str, Effect] = {e.name: e for e in (
-    Effect("mass", "model", "x", 1.0, "one", _FACTORS, per_link=True),
-    Effect("com", "model", "x", 1.0, "one", _FACTORS, per_link=True),
-    Effect("inertia", "model", "x", 1.0, "one", _FACTORS, per_link=True),
-    Effect("viscous", "friction", "N m s/rad", 0.0, "damping", (0.005, 0.01, 0.02, 0.04)),
-    Effect("coulomb", "friction", "N m", 0.0, "torque", (0.0025, 0.005, 0.01, 0.02)),
-    Effect("armature", "motor", "kg m^2", 0.0, "inertia", (0.025, 0.05, 0.1, 0.2)),
-    Effect("velocity_noise", "noise", "rad/s", 0.0, "rate", (0.005, 0.01, 0.02, 0.04), stochastic=True),
-    Effect("torque_noise", "noise", "N m", 0.0, "torque", (0.005, 0.01, 0.02, 0.04), stochastic=True),
-    Effect("lag", "lag", "s", 0.0, "time", (0.01, 0.02, 0.05, 0.1)),
-    Effect("delay", "delay", "s", 0.0, "time", (0.01, 0.02, 0.04, 0.08)),
-    Effect("pulses", "disturbance", "N m", 0.0, "torque", (0.05, 0.1, 0.2, 0.4), stochastic=True),
-)}
-"""Every effect of the battery, by name."""
-
-CATEGORIES: dict[str, tuple[str, ...]] = {}
-for _effect in EFFECTS.values():
-    CATEGORIES.setdefault(_effect.category, ())
-    CATEGORIES[_effect.category] += (_effect.name,)
-
-
-class Plant(System):
-    """The simulated plant: a :class:`System` whose forward dynamics add
-    joint friction and an external generalized force.
-
-    ``viscous`` (N m s/rad) and ``coulomb`` (N m) act on every joint;
-    Coulomb friction is smoothed as ``coulomb * tanh(v / coulomb_velocity)``
-    so the fixed-step integrator stays accurate. ``external`` (n,) is a
-    generalized force written by :class:`TorquePulses`. Only
-    :meth:`accelerations` (and so :meth:`forward_dynamics`) includes them:
-    they are what the controller does not know.
-    """
-
-    def __init__(self, model: pin.Model, viscous: float = 0.0, coulomb: float = 0.0,
-                 coulomb_velocity: float = 1.0, **system) -> None:
-        super().__init__(model, **system)
-        self.viscous = np.full(self.n, float(viscous))
-        self.coulomb = np.full(self.n, float(coulomb))
-        self.coulomb_velocity = float(coulomb_velocity)
-        self.external = np.zeros(self.n)
-
-    def accelerations(self, q_pin: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        full = -(self.damping + self.viscous) * v
-        full -= self.coulomb * np.tanh(v / self.coulomb_velocity)
-        full += self.external
-        full[self.blocks.a] += tau
-        return pin.aba(self.model, self.data, q_pin, v, full)
-
-
-# -- signal wrappers ----------------------------------------------------------
-
-
-class _Wrapper:
-    """A controller seen through a signal effect; reports the inner mode and
-    saturation count so simulations record them as usual."""
-
-    def __init__(self, inner) -> None:
-        self.inner = inner
-
-    @property
-    def mode(self) -> str:
-        return getattr(self.inner, "mode", "")
-
-    @property
-    def saturation_count(self) -> int:
-        return getattr(self.inner, "saturation_count", 0)
-
-    def reset(self) -> None:
-        if hasattr(self.inner, "reset"):
-            self.inner.reset()
-        self.restart()
-
-    def restart(self) -> None:
-        """Reset the wrapper's own state (none by default)."""
-
-    def __repr__(self) -> str:
-        return f"{type(self).__name__}({self.inner!r})"
-
-
-class _Seeded(_Wrapper):
-    """A wrapper that draws Gaussian noise, restarted from its seed on reset."""
-
-    def __init__(self, inner, sigma: float, seed: np.random.SeedSequence) -> None:
-        super().__init__(inner)
-        self.sigma = float(sigma)
-        self.seed = seed
-        self.restart()
-
-    def restart(self) -> None:
-        self.rng = np.random.default_rng(self.seed)
-
-
-class VelocityNoise(_Seeded):
-    """The controller measures ``v + N(0, sigma^2)`` at every control sample."""
-
-    def __call__(self, t, q, v):
-        return self.inner(t, q, v + self.sigma * self.rng.standard_normal(len(v)))
-
-
-class TorqueNoise(_Seeded):
-    """The plant receives the commanded torque plus ``N(0, sigma^2)``."""
-
-    def __call__(self, t, q, v):
-        tau = np.asarray(self.inner(t, q, v), dtype=float)
-        return tau + self.sigma * self.rng.standard_normal(tau.shape)
-
-
-class ActuatorLag(_Wrapper):
-    """First-order actuator: the applied torque follows the command with time
-    constant ``time_constant``, starting from zero (exact at each control
-    sample for a command held since the previous one)."""
-
-    def __init__(self, inner, time_constant: float) -> None:
-        super().__init__(inner)
-        self.time_constant = float(time_constant)
-        self.restart()
-
-    def restart(self) -> None:
-        self.applied: np.ndarray | None = None
-        self.last_t = 0.0
-
-    def __call__(self, t, q, v):
-        command = np.asarray(self.inner(t, q, v), dtype=float)
-        if self.applied is None:
-            self.applied = np.zeros_like(command)
-        elapsed = t - self.last_t
-        keep = np.exp(-elapsed / self.time_constant) if self.time_constant > 0 else 0.0
-        self.applied = keep * self.applied + (1.0 - keep) * command
-        self.last_t = t
-        return self.applied.copy()
-
-
-class MeasurementDelay(_Wrapper):
-    """The controller sees the state of ``delay`` seconds ago (the initial
-    state until then)."""
-
-    def __init__(self, inner, delay: float) -> None:
-        super().__init__(inner)
-        self.delay = float(delay)
-        self.restart()
-
-    def restart(self) -> None:
-        self.buffer: list[tuple[float, np.ndarray, np.ndarray]] = []
-        self.start = 0
-
-    def __call__(self, t, q, v):
-        self.buffer.append((t, q.copy(), v.copy()))
-        while self.start + 1 < len(self.buffer) and self.buffer[self.start + 1][0] <= t - self.delay + 1e-12:
-            self.start += 1
-        del self.buffer[:self.start]
-        self.start = 0
-        _, q_seen, v_seen = self.buffer[0]
-        return self.inner(t, q_seen, v_seen)
-
-
-class TorquePulses(_Wrapper):
-    """Rectangular generalized-force pulses on the plant's joints: pulse i acts
-    from ``times[i]`` for ``width`` seconds with force ``forces[i]`` (n,)."""
-
-    def __init__(self, inner, plant: Plant, times: np.ndarray, forces: np.ndarray, width: float) -> None:
-        super().__init__(inner)
-        self.plant = plant
-        self.times = np.asarray(times, dtype=float)
-        self.forces = np.asarray(forces, dtype=float).reshape(len(self.times), plant.n)
-        self.width = float(width)
-
-    def restart(self) -> None:
-        self.plant.external[:] = 0.0
-
-    def __call__(self, t, q, v):
-        active = (self.times <= t) & (t < self.times + self.width)
-        self.plant.external[:] = self.forces[active].sum(axis=0)
-        return self.inner(t, q, v)
-
-
-@dataclass(frozen=True)
-class Perturbation:
-    """One effect at one size, applied to a nominal system and its controller.
-
-    ``link`` is the joint id (1-based, Pinocchio's) of the link a ``mass``,
-    ``com`` or ``inertia`` factor applies to. ``pulses`` come ``pulse_count``
-    at a time, each ``pulse_width`` seconds long (default 0.1 / w0), at
-    uniform random times before the final hold window, with a random sign
-    per joint.
-    """
-
-    effect: str
-    size: float
-    link: int | None = None
-    pulse_width: float | None = None
-    pulse_count: int = 3
-
-    def __post_init__(self) -> None:
-        effect = _effect(self.effect)
-        effect.check_sizes([self.size])
-        if effect.per_link and self.link is None:
-            raise InputError(f"effect {self.effect!r} needs the link (joint id) it applies to")
-
-    def apply(self, spec: SystemSpec, system: System, controller, seed: np.random.SeedSequence,
-              horizon: float) -> tuple[Plant, object]:
-        """(plant, controller as the plant sees it) for ``system`` (built from
-        ``spec``); the system and its controller are left untouched. Pulses
-        fall in [0, horizon)."""
-        model = system.model.copy()
-        _MODEL_EDITS.get(self.effect, _no_edit)(model, self.size, self.link, system)
-        friction = {"viscous": 0.0, "coulomb": 0.0, "coulomb_velocity": 0.01 * natural_frequency(system)}
-        if self.effect in ("viscous", "coulomb"):
-            friction[self.effect] = self.size
-        plant = spec.build(Plant, model=model, **friction)
-        return plant, self._wrap(controller, plant, system, seed, horizon)
-
-    def _wrap(self, controller, plant: Plant, system: System, seed, horizon: float):
-        if self.effect == "velocity_noise":
-            return VelocityNoise(controller, self.size, seed)
-        if self.effect == "torque_noise":
-            return TorqueNoise(controller, self.size, seed)
-        if self.effect == "lag":
-            return ActuatorLag(controller, self.size)
-        if self.effect == "delay":
-            return MeasurementDelay(controller, self.size)
-        if self.effect == "pulses":
-            rng = np.random.default_rng(seed)
-            times = rng.uniform(0.0, max(horizon, 0.0), self.pulse_count)
-            forces = self.size * rng.choice([-1.0, 1.0], (self.pulse_count, plant.n))
-            width = self.pulse_width or 0.1 / natural_frequency(system)
-            return TorquePulses(controller, plant, times, forces, width)
-        return controller
-
-
-def _effect(name: str) -> Effect:
-    if name not in EFFECTS:
-        raise InputError(f"unknown effect {name!r}; known effects: {', '.join(EFFECTS)}")
-    return EFFECTS[name]
-
-
-def _scale_mass(model: pin.Model, factor: float, link: int, system: System) -> None:
-    body = model.inertias[link]
-    model.inertias[link] = pin.Inertia(body.mass * factor, body.lever, body.inertia)
-
-
-def _scale_com(model: pin.Model, factor: float, link: int, system: System) -> None:
-    body = model.inertias[link]
-    model.inertias[link] = pin.Inertia(body.mass, body.lever * factor, body.inertia)
-
-
-def _scale_inertia(model: pin.Model, factor: float, link: int, system: System) -> None:
-    body = model.inertias[link]
-    model.inertias[link] = pin.Inertia(body.mass, body.lever, body.inertia * factor)
-
-
-def _add_armature(model: pin.Model, inertia: float, link: int | None, system: System) -> None:
-    # the motors drive the active joints only
-    armature = np.array(model.armature, dtype=float)
-    armature[system.active_index] += inertia
-    model.armature = armature
-
-
-def _no_edit(model: pin.Model, size: float, link: int | None, system: System) -> None:
-    """Effects outside the model (friction, signals) leave it as it is."""
-
-
-_MODEL_EDITS = {"mass": _scale_mass, "com": _scale_com, "inertia": _scale_inertia,
-                "armature": _add_armature}
-
-
 # -- one work item ------------------------------------------------------------
 
 
@@ -702,210 +371,11 @@ def _results(system: System, goal: np.ndarray, criterion: Criterion, t, Q, V, TA
     } for i in range(Q.shape[1])]
 
 
-# -- mapping work items over an executor ---------------------------------------
-
-
-class SerialExecutor(Executor):
-    """Runs each task in this process as it is submitted (the default for few tasks)."""
-
-    def submit(self, fn, /, *args, **kwargs) -> Future:
-        future: Future = Future()
-        try:
-            future.set_result(fn(*args, **kwargs))
-        except Exception as err:  # KeyboardInterrupt propagates instead
-            future.set_exception(err)
-        return future
-
-
-def local_executor(workers: int | None = None) -> ProcessPoolExecutor:
-    """A process pool on this machine (default: one worker per core).
-
-    Workers fork from a server that imported underact once (no fork of a
-    process with live threads, no import per worker).
-    """
-    context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(["underact.robustness"])
-    return ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1, mp_context=context)
-
-
-@contextmanager
-def executor_scope(executor: Executor | None, tasks: int) -> Iterator[Executor]:
-    """``executor`` itself, or for None a local one sized to ``tasks``
-    (serial below four tasks, where starting processes costs more than it
-    saves), shut down on exit."""
-    if executor is not None:
-        yield executor
-        return
-    workers = min(os.cpu_count() or 1, tasks)
-    if tasks < 4 or workers < 2:
-        yield SerialExecutor()
-        return
-    with _owned_pool(workers) as pool:
-        yield pool
-
-
-@contextmanager
-def _owned_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
-    pool = local_executor(workers)
-    try:
-        yield pool
-    finally:
-        pool.shutdown(wait=False, cancel_futures=True)
-
-
-@contextmanager
-def executor_from(workers: int | None = None, scheduler: str | None = None) -> Iterator[Executor | None]:
-    """The executor a command line asks for: a Dask cluster's at ``scheduler``
-    (an address such as ``tcp://host:8786``; needs ``distributed``), a local
-    pool of ``workers`` processes, or None (the default choice)."""
-    if scheduler:
-        try:
-            from distributed import Client
-        except ImportError:
-            raise InputError("a Dask scheduler needs the distributed package "
-                             "(pip install 'dask[distributed]')") from None
-        try:
-            client = Client(scheduler, timeout="10s")
-        except OSError as err:
-            raise InputError(f"cannot reach the Dask scheduler at {scheduler}: {err}") from None
-        with client:
-            yield client.get_executor()
-    elif workers is not None:
-        if workers < 1:
-            raise InputError(f"--workers must be at least 1, got {workers}")
-        with _owned_pool(workers) as pool:
-            yield pool
-    else:
-        yield None
-
-
-class Journal:
-    """Finished results of one job as JSON lines: a header describing the job,
-    then ``{"key": ..., "result": ...}`` per finished work item.
-
-    Opening an existing file resumes it: its results are in :attr:`done`.
-    A file written for another job (different header) is refused.
-    """
-
-    def __init__(self, path: str | Path, header: Mapping) -> None:
-        self.path = Path(path)
-        self.header = jsonable(dict(header))
-        self.done: dict[str, object] = {}
-        if self.path.exists() and self.path.stat().st_size > 0:
-            self._read()
-        else:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._append({"header": self.header})
-
-    def _read(self) -> None:
-        lines = self.path.read_text().splitlines()
-        if json.loads(lines[0]).get("header") != self.header:
-            raise InputError(f"{self.path} holds results of a different job; remove it or choose "
-                             "another file")
-        for line in lines[1:]:
-            try:
-                entry = json.loads(line)
-            except json.JSONDecodeError:
-                continue  # a line cut short by an interruption
-            self.done[entry["key"]] = entry["result"]
-
-    def record(self, key: str, result) -> None:
-        self.done[key] = result
-        self._append({"key": key, "result": result})
-
-    def _append(self, entry: Mapping) -> None:
-        with self.path.open("a") as handle:
-            handle.write(json.dumps(entry) + "\n")
-
-
 def run_all(items: Sequence[Runs], executor: Executor | None = None, journal: Journal | None = None,
             progress: bool | None = None, desc: str = "runs", function: Callable = run) -> list:
-    """``function(item)`` for every item, in item order, through ``executor``.
-
-    Items already in ``journal`` are not run again; each finished one is
-    written to it at once, so an interruption (Ctrl-C) loses only the
-    items still running. ``progress`` (default: when stderr is a terminal)
-    shows a tqdm bar. ``executor=None`` picks a local one
-    (:func:`executor_scope`).
-    """
-    keys = [item.key for item in items]
-    if len(set(keys)) != len(keys):
-        raise InputError("work items need distinct keys")
-    done = dict(journal.done) if journal is not None else {}
-    todo = [i for i, key in enumerate(keys) if key not in done]
-    with executor_scope(executor, len(todo)) as pool, progress_bar(len(items), len(items) - len(todo),
-                                                                    progress, desc) as bar:
-        for i, result in _completed(pool, function, items, todo):
-            done[keys[i]] = result
-            if journal is not None:
-                journal.record(keys[i], result)
-            bar.update(1)
-    return [done[key] for key in keys]
-
-
-def _completed(pool: Executor, function: Callable, items: Sequence, todo: list[int]):
-    """(index, result) as tasks finish, with a bounded number in flight so
-    results reach the journal early; pending tasks are cancelled on any error."""
-    window = _window(pool, len(todo))
-    queue = iter(todo)
-    running: dict[Future, int] = {}
-    try:
-        while True:
-            for i in queue:
-                running[pool.submit(function, items[i])] = i
-                if len(running) >= window:
-                    break
-            if not running:
-                return
-            finished, _ = wait(running, return_when=FIRST_COMPLETED)
-            for future in finished:
-                yield running.pop(future), future.result()
-    finally:
-        for future in running:
-            future.cancel()
-
-
-def _window(pool: Executor, tasks: int) -> int:
-    if isinstance(pool, SerialExecutor):
-        return 1
-    workers = getattr(pool, "_max_workers", None)
-    # a cluster's executor schedules everything itself
-    return 2 * workers if isinstance(workers, int) else max(tasks, 1)
-
-
-class _NoBar:
-    def update(self, n: int) -> None:
-        pass
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc) -> None:
-        pass
-
-
-def progress_bar(total: int, initial: int, enabled: bool | None, desc: str):
-    """A tqdm bar, or a stand-in that shows nothing (``enabled`` None: when
-    stderr is a terminal)."""
-    if enabled is None:
-        enabled = sys.stderr.isatty()
-    if not enabled:
-        return _NoBar()
-    from tqdm import tqdm
-
-    return tqdm(total=total, initial=initial, desc=desc, unit="item")
-
-
-def jsonable(obj):
-    """``obj`` as plain JSON types (arrays to lists), normalized by a JSON round trip."""
-    def default(value):
-        if isinstance(value, np.ndarray):
-            return value.tolist()
-        if isinstance(value, np.generic):
-            return value.item()
-        raise TypeError(f"cannot write {type(value).__name__} as JSON")
-
-    return json.loads(json.dumps(obj, default=default))
+    """:func:`run` (or ``function``) for every work item, through ``executor``,
+    resuming from ``journal``: :func:`~underact.executors.map_items`."""
+    return map_items(function, items, executor, journal, progress, desc)
 
 
 # -- the battery ----------------------------------------------------------------
@@ -1020,7 +490,7 @@ def battery(
         Success criterion (default :class:`Criterion`).
     executor
         Any :class:`concurrent.futures.Executor` (default: local, see
-        :func:`executor_scope`).
+        :func:`~underact.executors.executor_scope`).
     out
         JSON-lines journal of finished runs (resumed when it exists).
     progress
@@ -1067,7 +537,7 @@ def _plan(system: System, effects, ranges, repeats: int) -> list[tuple[Perturbat
     names = list(EFFECTS) if effects is None else list(effects)
     ranges = dict(ranges or {})
     for name in [*names, *ranges]:
-        _effect(name)
+        find_effect(name)
     if int(repeats) != repeats or repeats < 1:
         raise InputError(f"repeats must be a positive integer, got {repeats}")
     plan = []

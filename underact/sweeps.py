@@ -21,17 +21,9 @@ import numpy as np
 
 from .controllers.scaling import natural_frequency
 from .exceptions import InputError
-from .robustness import (
-    Criterion,
-    Journal,
-    Perturbation,
-    Runs,
-    SystemSpec,
-    check_starts,
-    jsonable,
-    make_recipe,
-    run_all,
-)
+from .executors import Journal, jsonable
+from .perturbations import Perturbation
+from .robustness import Criterion, Runs, SystemSpec, check_starts, make_recipe, run_all
 from .system import System
 
 __all__ = ["SweepMap", "basin", "gain_sweep", "plot_map"]

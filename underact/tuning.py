@@ -21,18 +21,8 @@ import numpy as np
 
 from .controllers.scaling import natural_frequency, torque_scale
 from .exceptions import InputError
-from .robustness import (
-    Criterion,
-    Journal,
-    Runs,
-    SystemSpec,
-    check_starts,
-    executor_scope,
-    jsonable,
-    make_recipe,
-    progress_bar,
-    run_all,
-)
+from .executors import Journal, executor_scope, jsonable, progress_bar
+from .robustness import Criterion, Runs, SystemSpec, check_starts, make_recipe, run_all
 from .system import System
 
 __all__ = ["Objective", "TuneResult", "tune", "load_gains"]
