@@ -322,3 +322,37 @@ def test_references_and_the_cost_to_go_check_shapes(acrobot):
                                       reference(0.0, np.array([0.1, 0.2]), np.array([0.0, 0.3]))[0])
     with pytest.raises(ua.InputError, match=r"q \(4, 1\) and v \(4, 1\)"):
         ua.LQR(acrobot).cost_to_go(np.zeros((4, 1)), np.zeros((4, 1)))
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda s: ua.ArctanReference(s, 1.0, gain=np.nan), "gain must be finite"),
+    (lambda s: ua.ArctanReference(s, 1.0, gain="a"), "gain must be a number, got 'a'"),
+    (lambda s: ua.ArctanReference(s, 1.0, driver=[[np.nan]]), r"driver \(m, l\) must be finite"),
+    (lambda s: ua.ArctanReference(s, 1.0, driver=[1.0, 2.0]), r"driver \(m, l\) has shape \(2,\), expected \(1, 1\)"),
+    (lambda s: ua.ConstantReference([np.nan]), "position must be finite"),
+    (lambda s: ua.ConstantReference(None), "position must be numbers"),
+    (lambda s: ua.ConstantReference([[0.5]]), r"position has shape \(1, 1\)"),
+    (lambda s: ua.EnergyShapingReference(s, 1.0, s.upright_configuration(), nudge=np.nan), "nudge must be finite"),
+    (lambda s: ua.EnergyShapingReference(s, 1.0, s.upright_configuration(), center="a"), "center must be numbers"),
+    (lambda s: ua.NonCollocatedPFL(s, posture=[np.nan]), r"posture \(active joints \['elbow'\]\) must be finite"),
+    (lambda s: ua.NonCollocatedPFL(s, singular_tol=-1.0), "singular_tol must be non-negative"),
+    (lambda s: ua.NonCollocatedPFL(s, singular_tol=np.nan), "singular_tol must be finite"),
+    (lambda s: ua.swing_up(s, energy_gain=np.nan), "energy_gain must be finite"),
+    (lambda s: ua.swing_up(s, method="noncollocated", alpha=np.nan), "alpha must be finite"),
+])
+def test_reference_and_law_parameters_are_checked_by_name(acrobot, make, message):
+    with pytest.raises(ua.InputError, match=message):
+        make(acrobot)
+
+
+def test_a_reference_output_of_the_wrong_size_is_refused():
+    """The compiled laws would read past a short output: the default
+    Reference.evaluate checks what a user's reference returns."""
+    chain = ua.models.planar_chain([1.0] * 3, [0.5] * 3)
+    short = ua.TimeReference(lambda t: ([0.3], [0.0], [0.0]), size=2)
+    controller = ua.CollocatedPFL(chain, short, outer_loop="tracking")
+    with pytest.raises(ua.InputError, match=r"returned a position of shape \(1,\) at t = 0, expected \(2,\)"):
+        controller(0.0, np.array([-1.5, 0.1, 0.2]), np.zeros(3))
+    two = ua.TimeReference(lambda t: ([0.3, 0.3], [0.0, 0.0]), size=2)
+    with pytest.raises(ua.InputError, match=r"must return \(position, velocity, acceleration\)"):
+        ua.CollocatedPFL(chain, two, outer_loop="tracking")(0.0, np.zeros(3), np.zeros(3))

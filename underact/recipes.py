@@ -18,6 +18,7 @@ from .controllers.base import as_torque_limit
 from .controllers.scaling import natural_frequency, torque_scale
 from .exceptions import InputError, TorqueLimitError
 from .system import System
+from .validation import finite_number
 
 __all__ = ["swing_up", "SwingUpResult", "evaluate_swing_up"]
 
@@ -125,6 +126,9 @@ def swing_up(
     unknown = set(gains) - known
     if unknown:
         raise InputError(f"unknown swing-up gains {sorted(unknown)}; known: {sorted(known)}")
+    for name in ("energy_gain", "nudge"):  # named here: the references call them gain and nudge
+        if name in gains:
+            finite_number(gains[name], name)
     R = gains.get("R", BALANCE_R * np.eye(system.n_active) / torque_scale(system) ** 2)
     balance = LQR(system, goal=goal, Q=gains.get("Q"), R=R, torque_limit=limit)
     if limit is not None and np.any(np.abs(balance.tau_eq) > limit):

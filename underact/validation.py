@@ -7,15 +7,67 @@ import numpy as np
 
 from .exceptions import InputError
 
-__all__ = ["positive_number"]
+__all__ = ["positive_number", "finite_number", "nonnegative_number", "positive_integer", "finite_array",
+           "finite_vector"]
+
+
+def finite_number(value, label: str, kind: str = "a number") -> float:
+    """``value`` as a finite float (a bool is refused: it is not a quantity)."""
+    try:
+        if isinstance(value, (bool, np.bool_)):
+            raise TypeError
+        number = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{label} must be {kind}, got {value!r}") from None
+    if not np.isfinite(number):
+        raise InputError(f"{label} must be finite, got {value!r}")
+    return number
 
 
 def positive_number(value, label: str) -> float:
     """``value`` as a finite float > 0."""
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{label} must be a positive number, got {value!r}") from None
-    if not (np.isfinite(number) and number > 0):
-        raise InputError(f"{label} must be finite and positive, got {value!r}")
+    number = finite_number(value, label, "a positive number")
+    if not number > 0:
+        raise InputError(f"{label} must be positive, got {value!r}")
     return number
+
+
+def nonnegative_number(value, label: str) -> float:
+    """``value`` as a finite float >= 0."""
+    number = finite_number(value, label)
+    if number < 0:
+        raise InputError(f"{label} must be non-negative, got {value!r}")
+    return number
+
+
+def positive_integer(value, label: str) -> int:
+    """``value`` as an int >= 1 (an integral float is accepted, a bool is not)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer, float, np.floating)) \
+            or not float(value).is_integer() or value < 1:
+        raise InputError(f"{label} must be a positive integer, got {value!r}")
+    return int(value)
+
+
+def finite_array(value, shape: tuple[int, ...], label: str) -> np.ndarray:
+    """``value`` as a new float array of exactly ``shape``, every entry finite."""
+    try:
+        if value is None:
+            raise TypeError
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{label} must be numbers of shape {shape}, got {value!r}") from None
+    if arr.shape != tuple(shape):
+        raise InputError(f"{label} has shape {arr.shape}, expected {tuple(shape)}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{label} must be finite, got {arr.tolist()}")
+    return arr
+
+
+def finite_vector(value, size: int | None, label: str) -> np.ndarray:
+    """``value`` as a new float vector of ``size`` finite entries (any
+    non-zero size when None); a scalar counts as one entry."""
+    if value is not None and np.ndim(value) == 0:
+        value = [value]
+    if size is None:
+        size = max(1, len(value)) if value is not None and np.ndim(value) == 1 else 1
+    return finite_array(value, (size,), label)

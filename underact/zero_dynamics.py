@@ -50,6 +50,7 @@ from .controllers.references import ArctanReference, ConstantReference, Referenc
 from .coupling import require_coupling
 from .exceptions import InputError, SimulationError
 from .system import System, wrap_angles
+from .validation import finite_number, finite_vector, nonnegative_number, positive_integer, positive_number
 
 __all__ = [
     "ZeroDynamics",
@@ -130,13 +131,20 @@ class ZeroDynamics(ABC):
 
     def __call__(self, t: float, x) -> np.ndarray:
         """The vector field xdot at time ``t`` and state ``x`` (solve_ivp's signature)."""
-        x = np.asarray(x, dtype=float)
+        return self._field(float(t), self._state(x))
+
+    def _state(self, x) -> np.ndarray:
+        """``x`` as a float array of the state's size, or :class:`InputError`."""
+        try:
+            x = np.asarray(x, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(f"zero-dynamics state must be numbers {list(self.state_names)}, got {x!r}") from None
         if x.shape != (self.dimension,):
             raise InputError(
                 f"zero-dynamics state has shape {x.shape}, expected ({self.dimension},) "
                 f"= {list(self.state_names)}"
             )
-        return self._field(float(t), x)
+        return x
 
     @abstractmethod
     def _field(self, t: float, x: np.ndarray) -> np.ndarray:
@@ -335,7 +343,7 @@ class CollocatedZeroDynamics(ZeroDynamics):
 
     def robot_state(self, t, x):
         """``q = (q1, q2d)``, ``v = (q1dot, q2d_dot)``."""
-        x = np.asarray(x, dtype=float)
+        x = self._state(x)
         l = self.system.n_passive
         q1, v1 = x[:l], x[l:2 * l]
         if self._feedback:
@@ -426,7 +434,7 @@ class NonCollocatedZeroDynamics(ZeroDynamics):
 
     def robot_state(self, t, x):
         """``q = (q1d, q2)``, ``v = (q1d_dot, q2dot)``."""
-        x = np.asarray(x, dtype=float)
+        x = self._state(x)
         m = self.system.n_active
         qd, qd_dot, _ = self._time_reference(float(t))
         self._assemble(qd, qd_dot, x[:m], x[m:2 * m])
@@ -485,11 +493,13 @@ def integrate(
     SimulationError
         The solver fails (the message names the time and state reached).
     """
-    x0 = np.asarray(x0, dtype=float)
-    zero_dynamics(t0, x0)  # shape check, with a clear error
-    t_eval = None if samples is None else np.linspace(t0, t_final, int(samples))
+    t0, t_final = finite_number(t0, "t0"), finite_number(t_final, "t_final")
+    x0 = finite_vector(x0, zero_dynamics.dimension, f"x0 = {list(zero_dynamics.state_names)}")
+    zero_dynamics(t0, x0)  # the reference's output checked, with a clear error
+    t_eval = None if samples is None else np.linspace(t0, t_final, positive_integer(samples, "samples"))
     events = None
     if bound is not None:
+        bound = positive_number(bound, "bound")
         free = ~zero_dynamics.angles
 
         def leaves(t, x):
@@ -541,8 +551,13 @@ def classify(eigenvalues, tol: float = 1e-6) -> tuple[str, str, bool]:
       Theorem 1): ``"center"`` when every eigenvalue is nonzero and purely
       imaginary, ``"non-hyperbolic"`` else; stability ``"inconclusive"``.
     """
-    lam = np.asarray(eigenvalues, dtype=complex)
-    tol = tol * max(1.0, float(np.max(np.abs(lam))))
+    try:
+        lam = np.asarray(eigenvalues, dtype=complex).reshape(-1)
+    except (TypeError, ValueError):
+        raise InputError(f"eigenvalues must be numbers, got {eigenvalues!r}") from None
+    if lam.size == 0 or not np.all(np.isfinite(lam)):
+        raise InputError(f"eigenvalues must be a non-empty list of finite numbers, got {eigenvalues!r}")
+    tol = nonnegative_number(tol, "tol") * max(1.0, float(np.max(np.abs(lam))))
     positive = int(np.sum(lam.real > tol))
     negative = int(np.sum(lam.real < -tol))
     complex_pair = bool(np.any(np.abs(lam.imag) > tol))
@@ -640,6 +655,8 @@ def find_equilibria(
     list of Equilibrium
     """
     zd = zero_dynamics
+    starts = positive_integer(starts, "starts")
+    t = finite_number(t, "t")
     k = len(zd.joints)
     lower, upper = zd.system.sampling_bounds()
     axes = []
@@ -714,6 +731,7 @@ def phase_portrait(
     the cylinder with :meth:`ZeroDynamicsResponse.wrapped`.
     """
     zd = zero_dynamics
+    duration = positive_number(duration, "duration")
     equilibria = find_equilibria(zd) if equilibria is None else equilibria
     spans = [duration, -duration] if backward else [duration]
     trajectories = [integrate(zd, x0, span, samples=samples, bound=bound)

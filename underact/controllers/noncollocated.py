@@ -9,6 +9,7 @@ import numpy as np
 from ..coupling import require_coupling
 from ..exceptions import CouplingError, InputError, UnderactWarning
 from ..system import System
+from ..validation import finite_vector, nonnegative_number
 from .base import ModelBasedController, angle_flags, as_gain, stacked
 from .kernels import noncollocated_control_packed, noncollocated_controls, noncollocated_work
 from .outer_loop import OuterLoop, check_reference
@@ -71,17 +72,14 @@ class NonCollocatedPFL(ModelBasedController):
         self.on_singular = on_singular
         if singular_tol is None:
             singular_tol = 0.1 * self.coupling.min_singular_value if self.coupling else 1e-6
-        self.singular_tol = float(singular_tol)
+        self.singular_tol = nonnegative_number(singular_tol, "singular_tol")
         # the upright search costs a few optimizer runs: only without a reference
         default = system.upright_configuration()[system.passive_index] if reference is None else None
         self.reference = check_reference(reference, l, default, "passive")
         outer = OuterLoop(system, "passive", self.reference, kp, kd, outer_loop)
         self.outer_loop, self.kp, self.kd = outer.loop, outer.kp, outer.kd
         if posture is not None:
-            posture = np.atleast_1d(np.asarray(posture, dtype=float))
-            if posture.shape != (m,):
-                raise InputError(f"posture has shape {posture.shape}, expected ({m},) "
-                                 f"for active joints {list(system.active_joints)}")
+            posture = finite_vector(posture, m, f"posture (active joints {list(system.active_joints)})")
         self.posture = posture
         self.posture_kp = as_gain(posture_kp, m, "posture_kp")
         self.posture_kd = as_gain(posture_kd, m, "posture_kd")

@@ -20,6 +20,7 @@ import pinocchio as pin
 from ..dynamics import BatchDynamics
 from ..exceptions import InputError
 from ..system import System
+from ..validation import finite_array, finite_number, finite_vector
 from .base import as_gain, checked_states
 from .kernels import (arctan_position, arctan_positions, energy_shaping_position, energy_shaping_positions,
                       gravity_ratio, locked_velocity)
@@ -51,8 +52,27 @@ class Reference(ABC):
     def evaluate(self, t: float, q: np.ndarray, v: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The same as the call, given the mass matrix at ``q`` that the
         controller has already computed (one (n, n) or a stack (N, n, n)).
-        References that need M override this to skip recomputing it."""
-        return self(t, q, v)
+
+        The controllers' compiled laws read ``size`` entries without bounds
+        checks, so this default checks what the call returns: three float
+        arrays of ``size`` entries (or one row per state of a stack), else
+        :class:`InputError`. underact's own references override it, skipping
+        the check and, where they need M, recomputing it.
+        """
+        output = self(t, q, v)
+        try:
+            parts = tuple(np.asarray(value, dtype=float) for value in output)
+        except (TypeError, ValueError):
+            parts = ()
+        if len(parts) != 3:
+            raise InputError(f"reference {self!r} must return (position, velocity, acceleration) as "
+                             f"numbers, got {output!r}")
+        shapes = ((self.size,), q.shape[:-1] + (self.size,))
+        for label, part in zip(("position", "velocity", "acceleration"), parts):
+            if part.shape not in shapes:
+                raise InputError(f"reference {self!r} returned a {label} of shape {part.shape} at t = {t:g}, "
+                                 f"expected ({self.size},)")
+        return parts
 
     def reset(self) -> None:
         """Forget internal state (none by default)."""
@@ -65,7 +85,7 @@ class ConstantReference(Reference):
     """
 
     def __init__(self, position) -> None:
-        self.position = np.atleast_1d(np.asarray(position, dtype=float)).copy()
+        self.position = finite_vector(position, None, "ConstantReference's position")
         self.size = self.position.size
         self._zeros = np.zeros(self.size)
 
@@ -87,10 +107,13 @@ class TimeReference(Reference):
         self.size = size
 
     def __call__(self, t, q, v):
-        pos, vel, acc = self.function(t)
-        return (np.atleast_1d(np.asarray(pos, dtype=float)),
-                np.atleast_1d(np.asarray(vel, dtype=float)),
-                np.atleast_1d(np.asarray(acc, dtype=float)))
+        output = self.function(t)
+        try:
+            position, velocity, acceleration = (np.atleast_1d(np.asarray(x, dtype=float)) for x in output)
+        except (TypeError, ValueError):
+            raise InputError(f"TimeReference's function {self.function!r} must return (position, velocity, "
+                             f"acceleration) at t = {t:g}, got {output!r}") from None
+        return position, velocity, acceleration
 
     def __repr__(self) -> str:
         return f"TimeReference({self.function!r}, size={self.size})"
@@ -100,10 +123,7 @@ def _driver_matrix(system: System, driver) -> np.ndarray:
     m, l = system.n_active, system.n_passive
     if driver is None:
         return np.ones((m, l))
-    arr = np.asarray(driver, dtype=float)
-    if arr.shape != (m, l):
-        raise InputError(f"driver has shape {arr.shape}, expected (m, l) = ({m}, {l})")
-    return arr
+    return finite_array(driver, (m, l), "driver (m, l)")
 
 
 class ArctanReference(Reference):
@@ -122,7 +142,7 @@ class ArctanReference(Reference):
 
         self.system = system
         self.alpha = as_gain(alpha, system.n_active, "alpha")
-        self.gain = float(gain)
+        self.gain = finite_number(gain, "gain")
         self.driver = _driver_matrix(system, driver)
         self.size = system.n_active
         self._zeros = np.zeros(self.size)
@@ -247,14 +267,12 @@ class EnergyShapingReference(Reference):
 
         self.system = system
         self.alpha = as_gain(alpha, system.n_active, "alpha")
-        self.gain = float(gain)
-        self.nudge = float(nudge)
+        self.gain = finite_number(gain, "gain")
+        self.nudge = finite_number(nudge, "nudge")
         goal, _ = system.check_state(goal)
         self.goal = goal
-        self.center = goal[system.active_index].copy() if center is None else np.atleast_1d(
-            np.asarray(center, dtype=float))
-        if self.center.shape != (system.n_active,):
-            raise InputError(f"center has shape {self.center.shape}, expected ({system.n_active},)")
+        self.center = goal[system.active_index].copy() if center is None else finite_vector(
+            center, system.n_active, "center")
         self.w0 = natural_frequency(system)
         self.goal_energy = system.potential_energy(goal)
         self.pumping_configuration = _passive_rest(system, self.center)
@@ -464,9 +482,9 @@ class HomoclinicReference(Reference):
                 "the zero dynamics (50) one equation on a circle with a conserved energy"
             )
         self.system = system
-        self.alpha = float(alpha)
-        self.gain = float(gain)
-        self.nudge = float(nudge)
+        self.alpha = finite_number(alpha, "alpha")
+        self.gain = finite_number(gain, "gain")
+        self.nudge = finite_number(nudge, "nudge")
         goal, _ = system.check_state(goal)
         self.goal = goal
         self.w0 = natural_frequency(system)
