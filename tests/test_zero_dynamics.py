@@ -269,3 +269,20 @@ def test_paper_command_writes_every_figure(tmp_path, capsys):
     for name in ("fig7", "fig9"):
         assert {"switch_time_s", "swing_up_time_s", "peak_torque_Nm", "controller"} <= set(summary["figures"][name])
     assert "alpha" in summary["settings"] and "our choices" in summary["settings_note"]
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda zd: integrate(zd, [0.1, 0.0], np.nan), "t_final must be finite"),
+    (lambda zd: integrate(zd, [0.1, 0.0], np.inf), "t_final must be finite"),
+    (lambda zd: integrate(zd, [0.1, np.nan], 1.0), r"x0 = \['shoulder', 'shoulder_dot'\] must be finite"),
+    (lambda zd: integrate(zd, [0.1], 1.0), r"x0 = .* has shape \(1,\), expected \(2,\)"),
+    (lambda zd: integrate(zd, [0.1, 0.0], 1.0, samples=0), "samples must be a positive integer"),
+    (lambda zd: find_equilibria(zd, starts=2.5), "starts must be a positive integer"),
+    (lambda zd: phase_portrait(zd, [[0.1, 0.0]], duration=0.0), "duration must be positive"),
+    (lambda zd: zd.robot_state(0.0, [0.1]), r"zero-dynamics state has shape \(1,\), expected \(2,\)"),
+    (lambda zd: classify([]), "non-empty list of finite numbers"),
+])
+def test_zero_dynamics_arguments_are_checked(acrobot, call, message):
+    """A NaN or infinite end time used to hang the solver."""
+    with pytest.raises(InputError, match=message):
+        call(ua.CollocatedZeroDynamics(acrobot, ua.ConstantReference([0.0])))
