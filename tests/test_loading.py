@@ -236,3 +236,21 @@ def test_override_ignores_a_stale_transmission(tmp_path):
     assert ua.load(path, passive=["j1"]).active_joints == ("j2",)
     with pytest.raises(ua.ModelError, match="str or Path"):
         ua.load(None)
+
+
+@pytest.mark.parametrize("edit, message", [
+    (('<mass value="1.0"/>', '<mass value="-1.0"/>'), "link 'link1' has mass -1 kg"),
+    (('iyy="0.2"', 'iyy="-0.2"'), "link 'link1' has an inertia tensor that is not positive semi-definite"),
+    (('<mass value="1.0"/>\n      <inertia ixx="0.01" ixy="0" ixz="0" iyy="1.0" iyz="0" izz="1.0"/>',
+      '<mass value="0.0"/>\n      <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>'),
+     r"joint\(s\) \['elbow'\] move no mass or inertia \(link \['link2'\]\), so M\(q\) is singular"),
+])
+def test_physically_impossible_inertias_are_refused(tmp_path, edit, message):
+    """An indefinite or singular M would give silently wrong dynamics."""
+    text = (URDF / "acrobot.urdf").read_text()
+    edited = text.replace(*edit, 1)
+    assert edited != text
+    path = tmp_path / "bad_inertia.urdf"
+    path.write_text(edited)
+    with pytest.raises(ua.ModelError, match=message):
+        ua.load(path)

@@ -153,6 +153,7 @@ class System:
         self.data = self.model.createData()
 
         kinds = _joint_kinds(self.model, source)
+        _check_inertias(self.model, self.data, source)
         names = [self.model.names[j] for j in range(1, self.model.njoints)]
         passive_names, active_names = resolve_partition(
             names, source, declared_active, passive, active
@@ -498,6 +499,36 @@ def _check_gravity(gravity: float, source: str) -> float:
     if not np.isfinite(g) or g < 0:
         raise InputError(f"{source}: gravity must be finite and >= 0 (magnitude along -z), got {g}")
     return g
+
+
+def _check_inertias(model: pin.Model, data: pin.Data, source: str) -> None:
+    """Refuse what would make M(q) indefinite or singular, naming the link: a
+    negative or non-finite mass, a rotational inertia that is not positive
+    semi-definite, or a joint that moves no inertia at all (M singular)."""
+    for j in range(1, model.njoints):
+        body = model.inertias[j]
+        link = _link_of(model, j)
+        rotational = np.asarray(body.inertia)
+        if not (np.isfinite(body.mass) and np.all(np.isfinite(rotational))):
+            raise ModelError(f"{source}: link {link!r} has a non-finite mass or inertia")
+        if body.mass < 0:
+            raise ModelError(f"{source}: link {link!r} has mass {body.mass:g} kg; masses must be >= 0")
+        smallest = float(np.linalg.eigvalsh(rotational)[0])
+        if smallest < -1e-12 * max(1.0, float(np.max(np.abs(rotational)))):
+            raise ModelError(f"{source}: link {link!r} has an inertia tensor that is not positive "
+                             f"semi-definite (smallest eigenvalue {smallest:g} kg m^2)")
+    M = pin.crba(model, data, pin.neutral(model))
+    scale = max(1.0, float(np.max(np.abs(np.diag(M)))))
+    still = [model.names[j] for j in range(1, model.njoints) if M[model.idx_vs[j], model.idx_vs[j]] <= 1e-12 * scale]
+    if still:
+        raise ModelError(f"{source}: joint(s) {still} move no mass or inertia (link "
+                         f"{[_link_of(model, model.getJointId(name)) for name in still]}), so M(q) is singular")
+
+
+def _link_of(model: pin.Model, joint: int) -> str:
+    """The name of the body a joint moves (the joint's own name when it has none)."""
+    return next((f.name for f in model.frames if f.parentJoint == joint and f.type == pin.FrameType.BODY),
+                model.names[joint])
 
 
 def _joint_kinds(model: pin.Model, source: str) -> list[str]:
