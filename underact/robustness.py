@@ -38,7 +38,7 @@ from .executors import Journal, jsonable, map_items
 from .perturbations import EFFECTS, Perturbation, find_effect
 from .recipes import METHODS, swing_up
 from .simulate import simulate
-from .system import System
+from .system import System, link_name
 
 __all__ = [
     "Criterion",
@@ -520,16 +520,10 @@ def battery(
     journal = Journal(out, header) if out is not None else None
     results = run_all(items, executor, journal, progress, desc="robustness")
     records = [{"effect": p.effect, "category": EFFECTS[p.effect].category, "size": p.size,
-                "link": None if p.link is None else _link_name(system.model, p.link), "repeat": repeat,
+                "link": None if p.link is None else link_name(system.model, p.link), "repeat": repeat,
                 **result[0]} for (p, _, repeat), result in zip(plan, results[1:])]
     return BatteryResult(system.model.name, recipe.describe(system), results[0][0], records,
                          {name: EFFECTS[name].unit for name in dict.fromkeys(r["effect"] for r in records)})
-
-
-def _link_name(model: pin.Model, joint: int) -> str:
-    """The URDF link that ``joint`` moves (its first body frame)."""
-    return next((f.name for f in model.frames if f.parentJoint == joint and f.type == pin.FrameType.BODY),
-                model.names[joint])
 
 
 def _plan(system: System, effects, ranges, repeats: int) -> list[tuple[Perturbation, int, int]]:

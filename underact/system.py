@@ -21,7 +21,7 @@ from .annotations import declared_active_joints, read_urdf, resolve_partition
 from .dynamics import BlockIndex, PartitionedDynamics, interleave_cos_sin
 from .exceptions import InputError, ModelError
 
-__all__ = ["System", "JointInfo", "load", "wrap_angles"]
+__all__ = ["System", "JointInfo", "load", "wrap_angles", "link_name"]
 
 _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 _CONTINUOUS = {
@@ -507,7 +507,7 @@ def _check_inertias(model: pin.Model, data: pin.Data, source: str) -> None:
     semi-definite, or a joint that moves no inertia at all (M singular)."""
     for j in range(1, model.njoints):
         body = model.inertias[j]
-        link = _link_of(model, j)
+        link = link_name(model, j)
         rotational = np.asarray(body.inertia)
         if not (np.isfinite(body.mass) and np.all(np.isfinite(rotational))):
             raise ModelError(f"{source}: link {link!r} has a non-finite mass or inertia")
@@ -522,11 +522,12 @@ def _check_inertias(model: pin.Model, data: pin.Data, source: str) -> None:
     still = [model.names[j] for j in range(1, model.njoints) if M[model.idx_vs[j], model.idx_vs[j]] <= 1e-12 * scale]
     if still:
         raise ModelError(f"{source}: joint(s) {still} move no mass or inertia (link "
-                         f"{[_link_of(model, model.getJointId(name)) for name in still]}), so M(q) is singular")
+                         f"{[link_name(model, model.getJointId(name)) for name in still]}), so M(q) is singular")
 
 
-def _link_of(model: pin.Model, joint: int) -> str:
-    """The name of the body a joint moves (the joint's own name when it has none)."""
+def link_name(model: pin.Model, joint: int) -> str:
+    """The URDF link that ``joint`` (a Pinocchio joint id) moves: its first
+    body frame, or the joint's own name when it has none."""
     return next((f.name for f in model.frames if f.parentJoint == joint and f.type == pin.FrameType.BODY),
                 model.names[joint])
 
