@@ -60,3 +60,19 @@ def test_readme_main_job_writes_plot(tmp_path):
     assert "balanced:        yes" in done.stdout
     for path in outputs:
         assert (tmp_path / path).is_file() and (tmp_path / path).stat().st_size > 10_000, path
+
+
+def test_an_unwritable_output_is_refused_before_the_run(tmp_path):
+    done = underact("swingup", URDF / "acrobot.urdf", "--duration", "100", "--plot", tmp_path / "no" / "run.png")
+    assert done.returncode == 1 and "Traceback" not in done.stderr
+    assert f"cannot write {tmp_path / 'no' / 'run.png'}: folder {tmp_path / 'no'} does not exist" in done.stderr
+    assert "swing-up time" not in done.stdout  # refused before simulating 100 s
+
+
+def test_a_file_error_is_reported_by_name_without_a_traceback(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    done = underact("robustness", URDF / "acrobot.urdf", "--out", blocker / "sub", "--effects", "mass",
+                    "--repeats", "1", "--duration", "0.1")
+    assert done.returncode == 1 and "Traceback" not in done.stderr
+    assert str(blocker) in done.stderr and done.stderr.startswith("underact: error:")

@@ -27,9 +27,10 @@ from .exceptions import InputError
 from .controllers import LQR, ArctanReference, CollocatedPFL, NonCollocatedPFL, Supervisor
 from .simulate import simulate
 from .system import System, load
+from .validation import writable_path
 
 __all__ = ["Row", "median_call_time", "run_benchmarks", "machine_description", "format_table",
-           "check_writable", "write_json"]
+           "write_json"]
 
 ROOT = Path(__file__).resolve().parents[1]
 CHAIN_SIZES = (2, 4, 8, 16, 32)
@@ -226,16 +227,8 @@ def format_table(result: dict) -> str:
     return "\n".join(lines)
 
 
-def check_writable(path: str | Path) -> Path:
-    """Refuse, before any timing, a JSON path whose folder does not exist."""
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise InputError(f"cannot write {path}: folder {path.parent} does not exist")
-    return path
-
-
 def write_json(result: dict, path: str | Path) -> Path:
-    path = check_writable(path)
+    path = writable_path(path)
     try:
         path.write_text(json.dumps(result, indent=2, allow_nan=True))
     except OSError as err:

@@ -17,6 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .exceptions import UnderactError
+from .validation import writable_path
 
 __all__ = ["main", "build_parser"]
 
@@ -124,6 +125,9 @@ def run_swingup(args) -> int:
     from .recipes import evaluate_swing_up, swing_up
     from .simulate import simulate
 
+    for path in (args.csv, args.plot, args.html):  # before the run, not after it
+        if path:
+            writable_path(path)
     system = _load(args)
     controller = swing_up(system, method=args.method, torque_limit=args.torque_limit, **_gains(args))
     q0 = system.hanging_configuration() + args.offset
@@ -158,10 +162,10 @@ def run_swingup(args) -> int:
 
 
 def run_bench(args) -> int:
-    from .benchmark import check_writable, format_table, run_benchmarks, write_json
+    from .benchmark import format_table, run_benchmarks, write_json
 
     if args.json:
-        check_writable(args.json)
+        writable_path(args.json)
     result = run_benchmarks(quick=args.quick)
     print(format_table(result))
     if args.json:
@@ -173,6 +177,8 @@ def run_play(args) -> int:
     from .playback import export_html, play
     from .trajectory import Trajectory
 
+    if args.html:
+        writable_path(args.html)
     system = _load(args)
     trajectory = Trajectory.load(args.trajectory)
     if args.html:
@@ -235,6 +241,7 @@ def run_tune(args) -> int:
     from .executors import executor_from
     from .tuning import tune
 
+    writable_path(args.out)
     system = _load(args)
     with executor_from(args.workers, args.scheduler) as executor:
         result = tune(system, method=args.method, torque_limit=args.torque_limit, gains=_gains(args),
@@ -254,6 +261,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return args.run(args)
     except UnderactError as err:
+        print(f"underact: error: {err}", file=sys.stderr)
+        return 1
+    except OSError as err:  # a file that cannot be read or written; the message names it
         print(f"underact: error: {err}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

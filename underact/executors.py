@@ -94,7 +94,7 @@ def executor_from(workers: int | None = None, scheduler: str | None = None) -> I
                              "(pip install 'dask[distributed]')") from None
         try:
             client = Client(scheduler, timeout="10s")
-        except OSError as err:
+        except (OSError, ValueError, TimeoutError) as err:  # a bad address is a ValueError
             raise InputError(f"cannot reach the Dask scheduler at {scheduler}: {err}") from None
         with client:
             yield client.get_executor()

@@ -3,12 +3,16 @@ that names the argument."""
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import numpy as np
 
 from .exceptions import InputError
 
 __all__ = ["positive_number", "finite_number", "nonnegative_number", "positive_integer", "finite_array",
-           "finite_vector"]
+           "finite_vector",
+           "writable_path"]
 
 
 def finite_number(value, label: str, kind: str = "a number") -> float:
@@ -71,3 +75,15 @@ def finite_vector(value, size: int | None, label: str) -> np.ndarray:
     if size is None:
         size = max(1, len(value)) if value is not None and np.ndim(value) == 1 else 1
     return finite_array(value, (size,), label)
+
+
+def writable_path(path) -> Path:
+    """``path`` as a Path whose folder exists and is writable: checked before
+    a long job, so its results are not lost at the end."""
+    path = Path(path)
+    folder = path.parent
+    if not folder.is_dir():
+        raise InputError(f"cannot write {path}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise InputError(f"cannot write {path}: folder {folder} is not writable")
+    return path
