@@ -240,6 +240,37 @@ def test_trajectory_round_trip(acrobot, tmp_path, suffix):
         traj.save(tmp_path / "run.txt")
 
 
+def _csv_lines(acrobot, tmp_path) -> list[str]:
+    traj = ua.simulate(acrobot, ua.LQR(acrobot), [1.5, 0.1], [0.0, 0.0], duration=0.003)
+    return traj.save(tmp_path / "good.csv").read_text().splitlines()
+
+
+@pytest.mark.parametrize("corrupt, message", [
+    (lambda lines: lines[:1], "has no samples"),
+    (lambda lines: [lines[0], lines[1], ",".join(lines[2].split(",")[:-2])], "row 3 has 6 columns, expected 8"),
+    (lambda lines: [lines[0], lines[1].replace(lines[1].split(",")[1], "x", 1)], "row 2: could not convert"),
+    (lambda lines: [lines[0].replace("v:elbow", "w:elbow"), *lines[1:]], "is not that of Trajectory.save"),
+])
+def test_a_corrupt_trajectory_csv_is_refused_by_row(acrobot, tmp_path, corrupt, message):
+    path = tmp_path / "bad.csv"
+    path.write_text("\n".join(corrupt(_csv_lines(acrobot, tmp_path))) + "\n")
+    with pytest.raises(ua.InputError, match=message):
+        ua.Trajectory.load(path)
+
+
+def test_trajectory_arrays_must_agree(tmp_path):
+    binary = tmp_path / "binary.csv"
+    binary.write_bytes(b"t,\xff\xfe\n")
+    with pytest.raises(ua.InputError, match="not a trajectory CSV"):
+        ua.Trajectory.load(binary)
+    with pytest.raises(ua.InputError, match=r"q has shape \(1, 2\), expected 2 rows"):
+        ua.Trajectory([0.0, 1.0], [[0.0, 0.0]], [[0.0, 0.0]], [0.0, 0.0], ["a", "a"])
+    with pytest.raises(ua.InputError, match=r"active_joints names 1 columns \['elbow'\], but tau has 5"):
+        ua.Trajectory([0.0], [[0.0, 0.0]], [[0.0, 0.0]], [[0.0] * 5], ["a"], ("s", "e"), ("elbow",))
+    with pytest.raises(ua.InputError, match="non-empty 1-D array of times"):
+        ua.Trajectory([[0.0, 1.0]], [[0.0], [0.0]], [[0.0], [0.0]], [0.0, 0.0], ["a", "a"])
+
+
 def test_lqr_weights_must_be_positive(acrobot):
     with pytest.raises(ua.InputError, match="R must be positive definite"):
         ua.LQR(acrobot, R=-1.0)

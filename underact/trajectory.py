@@ -32,23 +32,41 @@ class Trajectory:
     saturated: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
-        self.t = np.asarray(self.t, dtype=float)
-        self.q = np.atleast_2d(np.asarray(self.q, dtype=float))
-        self.v = np.atleast_2d(np.asarray(self.v, dtype=float))
-        self.tau = np.asarray(self.tau, dtype=float).reshape(len(self.t), -1)
-        self.mode = np.asarray(self.mode, dtype=str)
-        if self.saturated is None:
-            self.saturated = np.zeros(len(self.t), dtype=bool)
+        try:
+            self.t = np.asarray(self.t, dtype=float)
+            self.q = np.atleast_2d(np.asarray(self.q, dtype=float))
+            self.v = np.atleast_2d(np.asarray(self.v, dtype=float))
+            self.tau = np.asarray(self.tau, dtype=float)
+        except (TypeError, ValueError) as err:
+            raise InputError(f"trajectory t, q, v and tau must be arrays of numbers: {err}") from None
+        if self.t.ndim != 1 or self.t.size == 0:
+            raise InputError(f"trajectory t must be a non-empty 1-D array of times, got shape {self.t.shape}")
         n_samples = len(self.t)
+        if self.tau.ndim == 1:  # one active joint
+            self.tau = self.tau.reshape(-1, 1)
+        self.mode = np.asarray(self.mode, dtype=str).reshape(-1)
+        self.saturated = (np.zeros(n_samples, dtype=bool) if self.saturated is None
+                          else np.asarray(self.saturated, dtype=bool).reshape(-1))
         for name in ("q", "v", "tau", "mode", "saturated"):
-            if len(getattr(self, name)) != n_samples:
-                raise InputError(f"trajectory {name} has {len(getattr(self, name))} rows, t has {n_samples}")
+            value = getattr(self, name)
+            if len(value) != n_samples or (name in ("q", "v", "tau") and value.ndim != 2):
+                raise InputError(f"trajectory {name} has shape {value.shape}, expected {n_samples} rows "
+                                 f"(one per sample of t){', each a vector' if name in ('q', 'v', 'tau') else ''}")
         if self.q.shape != self.v.shape:
             raise InputError(f"trajectory q {self.q.shape} and v {self.v.shape} differ in shape")
-        if not self.joint_names:
-            self.joint_names = tuple(f"q{i}" for i in range(self.q.shape[1]))
-        if not self.active_joints:
-            self.active_joints = tuple(f"tau{i}" for i in range(self.tau.shape[1]))
+        self.joint_names = self._names(self.joint_names, self.q.shape[1], "q", "joint_names")
+        self.active_joints = self._names(self.active_joints, self.tau.shape[1], "tau", "active_joints")
+
+    @staticmethod
+    def _names(names, columns: int, prefix: str, label: str) -> tuple[str, ...]:
+        """Column names (default ``q0, q1, ...``), one per column."""
+        if not names:
+            return tuple(f"{prefix}{i}" for i in range(columns))
+        names = tuple(str(name) for name in names)
+        if len(names) != columns:
+            raise InputError(f"trajectory {label} names {len(names)} columns {list(names)}, "
+                             f"but {prefix} has {columns}")
+        return names
 
     def __len__(self) -> int:
         return len(self.t)
@@ -121,19 +139,33 @@ class Trajectory:
 
     @classmethod
     def _read_csv(cls, path: Path) -> Trajectory:
-        with path.open(newline="") as handle:
-            rows = list(csv.reader(handle))
+        try:
+            with path.open(newline="", encoding="utf-8") as handle:
+                rows = list(csv.reader(handle))
+        except (UnicodeDecodeError, csv.Error) as err:
+            raise InputError(f"{path}: not a trajectory CSV ({err})") from None
         if not rows or rows[0][:1] != ["t"]:
             raise InputError(f"{path}: not a trajectory CSV (first header cell must be 't')")
         header = rows[0]
         joints = [h[2:] for h in header if h.startswith("q:")]
         active = [h[4:] for h in header if h.startswith("tau:")]
         n, m = len(joints), len(active)
-        try:
-            numbers = np.array([[float(x) for x in r[: 1 + 2 * n + m]] for r in rows[1:]]).reshape(-1, 1 + 2 * n + m)
-        except ValueError as err:
-            raise InputError(f"{path}: malformed trajectory row: {err}") from None
-        mode = [r[1 + 2 * n + m] for r in rows[1:]]
-        saturated = np.array([r[2 + 2 * n + m] == "1" for r in rows[1:]], dtype=bool)
+        expected = ["t", *(f"q:{j}" for j in joints), *(f"v:{j}" for j in joints), *(f"tau:{j}" for j in active),
+                    "mode", "saturated"]
+        if header != expected:
+            raise InputError(f"{path}: the header {header} is not that of Trajectory.save, expected {expected}")
+        if len(rows) < 2:
+            raise InputError(f"{path}: the trajectory has no samples (a header only)")
+        width = len(expected)
+        numbers = np.empty((len(rows) - 1, width - 2))
+        for k, row in enumerate(rows[1:], start=2):
+            if len(row) != width:
+                raise InputError(f"{path}: row {k} has {len(row)} columns, expected {width}")
+            try:
+                numbers[k - 2] = [float(x) for x in row[:-2]]
+            except ValueError as err:
+                raise InputError(f"{path}: row {k}: {err}") from None
+        mode = [row[-2] for row in rows[1:]]
+        saturated = np.array([row[-1] == "1" for row in rows[1:]], dtype=bool)
         return cls(numbers[:, 0], numbers[:, 1:1 + n], numbers[:, 1 + n:1 + 2 * n],
                    numbers[:, 1 + 2 * n:], mode, tuple(joints), tuple(active), saturated)
