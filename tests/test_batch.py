@@ -112,7 +112,9 @@ def test_batched_input_errors(acrobot):
         simulate_batch(acrobot, ua.LQR(gymnast), np.zeros((4, 2)), np.zeros((4, 2)), duration=0.01)
     # the step arguments are checked as simulate checks them
     for kwargs, message in ((dict(duration=0.0105), "whole number"), (dict(duration="long"), "duration must be a number"),
-                            (dict(dt=-1e-3), "dt must be positive")):
+                            (dict(dt=-1e-3), "dt must be positive"),
+                            (dict(record_every=0), "record_every must be a positive integer"),
+                            (dict(threads=0), "threads must be a positive integer")):
         with pytest.raises(ua.InputError, match=message):
             simulate_batch(acrobot, ua.LQR(acrobot), np.zeros((4, 2)), np.zeros((4, 2)), **{"duration": 0.01, **kwargs})
 

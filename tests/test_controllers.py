@@ -387,3 +387,32 @@ def test_a_reference_output_of_the_wrong_size_is_refused():
     two = ua.TimeReference(lambda t: ([0.3, 0.3], [0.0, 0.0]), size=2)
     with pytest.raises(ua.InputError, match=r"must return \(position, velocity, acceleration\)"):
         ua.CollocatedPFL(chain, two, outer_loop="tracking")(0.0, np.zeros(3), np.zeros(3))
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda s: ua.simulate("acrobot.urdf", ua.LQR(s), [0.0, 0.0], [0.0, 0.0]),
+     r"system must be an underact System \(load it first"),
+    (lambda s: ua.swing_up("acrobot.urdf"), "system must be an underact System"),
+    (lambda s: ua.inertial_coupling(None), "system must be an underact System, got None"),
+    (lambda s: ua.CollocatedPFL("acrobot.urdf"), "system must be an underact System"),
+    (lambda s: ua.Supervisor(lambda t, q, v: [0.0], ua.LQR(s), 1.0), "swing_up must be an underact Controller"),
+    (lambda s: ua.simulate(s, lambda t, q, v: None, [0.0, 0.0], [0.0, 0.0], duration=0.01),
+     "did not return torques at t = 0 s: it returned None"),
+    (lambda s: ua.simulate(s, ua.LQR(s), [0.0, 0.0], [0.0, 0.0], duration=True), "duration must be a number"),
+    (lambda s: ua.evaluate_swing_up(s, ua.simulate(s, ua.LQR(s), [1.5, 0.0], [0.0, 0.0], duration=0.01),
+                                    goal=[0.1]), r"q has shape \(1,\), expected \(2,\)"),
+    (lambda s: ua.evaluate_swing_up(s, ua.simulate(s, ua.LQR(s), [1.5, 0.0], [0.0, 0.0], duration=0.01),
+                                    hold=-1.0), "hold must be non-negative"),
+])
+def test_wrong_kinds_of_argument_are_refused_by_name(acrobot, call, message):
+    with pytest.raises(ua.InputError, match=message):
+        call(acrobot)
+
+
+def test_an_error_inside_the_controller_reaches_the_user_unchanged(acrobot):
+    """Not relabelled as a bad return value: the traceback points into the law."""
+    def broken(t, q, v):
+        raise ValueError("inside the user's law")
+
+    with pytest.raises(ValueError, match="inside the user's law"):
+        ua.simulate(acrobot, broken, [0.0, 0.0], [0.0, 0.0], duration=0.01)

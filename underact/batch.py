@@ -20,7 +20,8 @@ from .controllers.base import Controller
 from .dynamics import BatchDynamics
 from .exceptions import InputError, SimulationError
 from .simulate import _check_controller, _check_steps
-from .system import System
+from .system import System, check_system
+from .validation import positive_integer
 
 __all__ = ["BatchDynamics", "BatchTrajectory", "control_batch", "simulate_batch"]
 
@@ -95,14 +96,14 @@ def simulate_batch(system: System, controller: Controller, Q0, V0, duration: flo
     SimulationError
         A run became non-finite; the message names the run index and time.
     """
-    _check_controller(controller, system)
+    _check_controller(controller, check_system(system))
     _require_controller(controller)
     dynamics = BatchDynamics(system, threads)
     Q, V = dynamics.check_states(Q0, V0)
     Q, V = Q.copy(), V.copy()
     dt = _check_steps(duration, dt, None, 1)[0]
     steps = int(round(float(duration) / dt))
-    record_every = max(1, int(record_every))
+    record_every = positive_integer(record_every, "record_every")
     controller.reset()
     balancing = np.zeros(len(Q), dtype=bool)
     kept = sorted(set(range(0, steps + 1, record_every)) | {steps})

@@ -16,7 +16,7 @@ from scipy.optimize import minimize
 from scipy.stats import qmc
 
 from .exceptions import CouplingError
-from .system import System
+from .system import System, check_system
 
 __all__ = ["CouplingReport", "inertial_coupling", "coupling_singular_value"]
 
@@ -103,7 +103,7 @@ def inertial_coupling(
     >>> report.holds, round(report.min_singular_value, 3)
     (True, 0.75)
     """
-    names = system.joint_names
+    names = check_system(system).joint_names
     if system.n_passive > system.n_active:
         return CouplingReport(
             False, 0.0, np.zeros(system.n), 0.0, 0, names,

@@ -12,6 +12,7 @@ import pinocchio as pin
 from numba import njit
 
 from .exceptions import InputError
+from .validation import positive_integer
 
 if TYPE_CHECKING:
     from .system import System
@@ -168,9 +169,7 @@ class BatchDynamics:
 
     def __init__(self, system: System, threads: int | None = None) -> None:
         self.system = system
-        self.threads = int(threads or os.cpu_count() or 1)
-        if self.threads < 1:
-            raise InputError(f"threads must be >= 1, got {threads}")
+        self.threads = (os.cpu_count() or 1) if threads is None else positive_integer(threads, "threads")
         self.pool = pin.ModelPool(system.model, self.threads)
 
     def __repr__(self) -> str:

@@ -43,7 +43,7 @@ import umsgpack
 from meshcat.animation import Animation
 
 from .exceptions import InputError, ModelError
-from .system import System
+from .system import System, check_system
 from .trajectory import Trajectory
 from .validation import positive_number
 
@@ -570,6 +570,7 @@ def _resample(system: System, trajectory: Trajectory, fps: float) -> tuple[np.nd
 
 
 def _check_trajectory(system: System, trajectory: Trajectory) -> None:
+    check_system(system)
     if not isinstance(trajectory, Trajectory):
         raise InputError(f"expected a Trajectory, got {type(trajectory).__name__}")
     t, q = trajectory.t, trajectory.q

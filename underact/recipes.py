@@ -17,8 +17,8 @@ from .controllers import (
 from .controllers.base import as_torque_limit
 from .controllers.scaling import natural_frequency, torque_scale
 from .exceptions import InputError, TorqueLimitError
-from .system import System
-from .validation import finite_number
+from .system import System, check_system
+from .validation import finite_number, nonnegative_number, positive_number
 
 __all__ = ["swing_up", "SwingUpResult", "evaluate_swing_up"]
 
@@ -119,6 +119,7 @@ def swing_up(
     >>> ctrl = ua.swing_up(acrobot)
     >>> traj = ua.simulate(acrobot, ctrl, acrobot.hanging_configuration(), [0.0, 0.0], duration=20.0)
     """
+    check_system(system)
     if method not in METHODS:
         raise InputError(f"method must be one of {METHODS}, got {method!r}")
     limit = as_torque_limit(torque_limit, system)
@@ -220,7 +221,11 @@ def evaluate_swing_up(system: System, trajectory, goal=None, hold: float = 3.0,
                       tolerance: float = 0.05) -> SwingUpResult:
     """Success means every joint within ``tolerance`` (rad) of ``goal`` for
     the last ``hold`` seconds of the run."""
-    goal = system.upright_configuration() if goal is None else np.asarray(goal, float)
+    goal = system.upright_configuration() if goal is None else system.check_state(goal)[0]
+    hold, tolerance = nonnegative_number(hold, "hold"), positive_number(tolerance, "tolerance")
+    if trajectory.q.shape[1] != system.n:
+        raise InputError(f"the trajectory has {trajectory.q.shape[1]} joints {list(trajectory.joint_names)}, "
+                         f"{system.source} has {system.n}")
     window = trajectory.t >= trajectory.t[-1] - hold
     errors = np.abs(system.wrap(trajectory.q[window] - goal))
     final_error = float(np.max(errors))

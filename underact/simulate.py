@@ -6,7 +6,7 @@ import numpy as np
 from numba import njit
 
 from .exceptions import InputError, SimulationError
-from .system import System
+from .system import System, check_system
 from .trajectory import Trajectory
 
 __all__ = ["simulate"]
@@ -51,7 +51,7 @@ def simulate(
     InputError
         Bad initial state, step sizes or controller output shape.
     """
-    q, v = system.check_state(q0, v0)
+    q, v = check_system(system).check_state(q0, v0)
     q, v = q.copy(), v.copy()
     _check_controller(controller, system)
     dt, control_every, substeps = _check_steps(duration, dt, control_dt, substeps)
@@ -99,10 +99,13 @@ def simulate(
 
 
 def _control(controller, t: float, q: np.ndarray, v: np.ndarray, m: int) -> np.ndarray:
+    output = controller(t, q, v)
     try:
-        tau = np.asarray(controller(t, q, v), dtype=float).reshape(-1)
+        if output is None:
+            raise TypeError("it returned None")
+        tau = np.asarray(output, dtype=float).reshape(-1)
     except (TypeError, ValueError) as err:
-        raise InputError(f"controller {controller!r} did not return torques at t = {t:.6g} s: {err}") from None
+        raise InputError(f"controller {controller!r} did not return torques at t = {t:.6g} s: {err}") from err
     if tau.shape != (m,):
         raise InputError(f"controller {controller!r} returned {tau.shape[0]} torques, expected {m}")
     if not all_finite(tau):
@@ -180,6 +183,8 @@ def _check_steps(duration, dt, control_dt, substeps) -> tuple[float, int, int]:
 
 
 def _number(value, label: str) -> float:
+    if isinstance(value, (bool, np.bool_)):
+        raise InputError(f"{label} must be a number, got {value!r}")
     try:
         return float(value)
     except (TypeError, ValueError):

@@ -21,7 +21,7 @@ from .annotations import declared_active_joints, read_urdf, resolve_partition
 from .dynamics import BlockIndex, PartitionedDynamics, interleave_cos_sin
 from .exceptions import InputError, ModelError
 
-__all__ = ["System", "JointInfo", "load", "wrap_angles", "link_name"]
+__all__ = ["System", "JointInfo", "load", "check_system", "wrap_angles", "link_name"]
 
 _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 _CONTINUOUS = {
@@ -568,3 +568,12 @@ def wrap_angles(x, angles: np.ndarray, lower: float = -np.pi) -> np.ndarray:
     out = np.array(x, dtype=float)
     out[..., angles] = (out[..., angles] - lower) % (2 * np.pi) + lower
     return out
+
+
+def check_system(system, label: str = "system") -> System:
+    """``system`` itself when it is a :class:`System`, else :class:`InputError`
+    (a URDF path passed where a loaded system belongs, say)."""
+    if not isinstance(system, System):
+        hint = " (load it first: underact.load(path))" if isinstance(system, (str, Path)) else ""
+        raise InputError(f"{label} must be an underact System{hint}, got {system!r}")
+    return system

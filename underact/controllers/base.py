@@ -8,7 +8,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import InputError
-from ..system import System
+from ..system import System, check_system
 from .kernels import saturate
 
 __all__ = ["Controller", "ModelBasedController", "as_gain", "as_torque_limit", "angle_flags", "stacked",
@@ -32,7 +32,7 @@ class Controller(ABC):
     mode: str = "control"
 
     def __init__(self, system: System, torque_limit=None) -> None:
-        self.system = system
+        self.system = check_system(system)
         self.torque_limit = as_torque_limit(torque_limit, system)
         self.saturation_count = 0
         self.peak_demand = np.zeros(system.n_active)

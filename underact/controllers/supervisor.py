@@ -26,6 +26,8 @@ class Supervisor(Controller):
 
     def __init__(self, swing_up: Controller, balance: LQR, threshold: float,
                  exit_threshold: float | None = None) -> None:
+        if not isinstance(swing_up, Controller):
+            raise InputError(f"swing_up must be an underact Controller (e.g. CollocatedPFL), got {swing_up!r}")
         if not isinstance(balance, LQR):
             raise InputError(f"balance must be an LQR (its cost-to-go defines the basin), "
                              f"got {type(balance).__name__}")
