@@ -335,9 +335,22 @@ def test_controllers_check_the_state_before_their_compiled_laws(acrobot, make):
         controller(0.0, [np.nan, 0.0], v)
 
 
-def test_to_pinocchio_refuses_a_configuration_of_the_wrong_length(acrobot):
-    with pytest.raises(ua.InputError, match="one angle per joint"):
-        acrobot.to_pinocchio(np.zeros(3))
+def test_to_pinocchio_refuses_a_configuration_of_the_wrong_length(acrobot, rng, tmp_path):
+    revolute = (URDF / "acrobot.urdf").read_text().replace(
+        'type="continuous">', 'type="revolute">\n    <limit lower="-3.2" upper="3.2" effort="100" velocity="10"/>')
+    (tmp_path / "revolute.urdf").write_text(revolute)
+    bounded = ua.load(tmp_path / "revolute.urdf")  # no cos/sin pairs: q is Pinocchio's configuration
+    assert bounded.model.nq == 2
+    for system in (acrobot, bounded):
+        with pytest.raises(ua.InputError, match=r"q has shape \(3,\), expected \(2,\)"):
+            system.to_pinocchio(np.zeros(3))
+        q = rng.uniform(-3, 3, 2)
+        # a list is converted, to the same configuration
+        np.testing.assert_array_equal(system.to_pinocchio(q.tolist()).copy(), system.to_pinocchio(q))
+    with pytest.raises(ua.InputError, match=r"q_pin has shape \(2,\), expected \(4,\)"):
+        acrobot.from_pinocchio_configuration([1.0, 0.0])
+    with pytest.raises(ua.InputError, match="2 entries per row"):
+        acrobot.wrap([0.1])
 
 
 def test_references_and_the_cost_to_go_check_shapes(acrobot):

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from numba.core.errors import TypingError
 
 from .annotations import declared_active_joints, read_urdf, resolve_partition
 from .dynamics import BlockIndex, PartitionedDynamics, interleave_cos_sin
@@ -245,14 +246,22 @@ class System:
 
         Continuous joints become (cos, sin) pairs. Without continuous joints
         ``q`` itself is returned; otherwise an internal buffer, valid until
-        the next call (copy it to keep it).
+        the next call (copy it to keep it). Anything but a float array of n
+        entries goes through :meth:`check_state` first (on the hot path,
+        where q always is one, the all-continuous case checks nothing more
+        than its kernel does).
         """
-        if not self._has_continuous:
-            return q
         buf = self._q_pin
         if self._all_continuous:
-            interleave_cos_sin(q, buf)
+            try:
+                interleave_cos_sin(q, buf)
+            except (TypingError, InputError):  # not a float vector, or the wrong size
+                interleave_cos_sin(self.check_state(q)[0], buf)
             return buf
+        if not isinstance(q, np.ndarray) or q.shape != (self.n,) or q.dtype != float:
+            q = self.check_state(q)[0]
+        if not self._has_continuous:
+            return q
         buf[self._plain_q] = q[self._plain_v]
         angles = q[self._cont_v]
         buf[self._cos_q] = np.cos(angles)
@@ -261,14 +270,18 @@ class System:
 
     def from_pinocchio_configuration(self, q_pin: np.ndarray) -> np.ndarray:
         """Minimal coordinates (size n) of a Pinocchio configuration."""
-        q_pin = np.asarray(q_pin, dtype=float)
+        q_pin = self._check_vector(q_pin, self.model.nq, "q_pin", " (Pinocchio's configuration, cos/sin pairs)")
         q = np.empty(self.n)
         q[self._plain_v] = q_pin[self._plain_q]
         q[self._cont_v] = np.arctan2(q_pin[self._sin_q], q_pin[self._cos_q])
         return q
 
     def wrap(self, dq: np.ndarray) -> np.ndarray:
-        """Wrap the angular entries of a configuration difference to [-pi, pi)."""
+        """Wrap the angular entries of a configuration difference (n,), or
+        of rows of them (..., n), to [-pi, pi)."""
+        if np.shape(dq)[-1:] != (self.n,):
+            raise InputError(f"a configuration difference must have {self.n} entries per row "
+                             f"{list(self.joint_names)}, got shape {np.shape(dq)}")
         return wrap_angles(dq, self.is_angle)
 
     # -- validation ------------------------------------------------------
