@@ -254,3 +254,22 @@ def test_physically_impossible_inertias_are_refused(tmp_path, edit, message):
     path.write_text(edited)
     with pytest.raises(ua.ModelError, match=message):
         ua.load(path)
+
+
+def test_wrong_kinds_of_load_argument_are_refused(tmp_path, acrobot):
+    with pytest.raises(ua.AnnotationError, match="passive= must be a joint name or a list of them, got 5"):
+        ua.load(URDF / "acrobot.urdf", passive=5)
+    with pytest.raises(ua.ModelError, match="package_dirs must be a folder or a list of folders"):
+        ua.load(URDF / "acrobot.urdf", package_dirs=5)
+    with pytest.raises(ua.ModelError, match="from_pinocchio needs a pinocchio.Model"):
+        ua.System.from_pinocchio("acrobot", passive=["shoulder"])
+    fixed = tmp_path / "fixed.urdf"
+    fixed.write_text('<robot name="r"><link name="a"/><link name="b"/>'
+                     '<joint name="j" type="fixed"><parent link="a"/><child link="b"/></joint></robot>')
+    with pytest.raises(ua.ModelError, match="fixed.urdf: the model has no movable joints"):
+        ua.load(fixed)
+
+
+def test_overflowing_dynamics_are_an_error_not_nan(acrobot):
+    with pytest.raises(ua.SimulationError, match="accelerations are not finite at q = \\[0.0, 0.0\\]"):
+        acrobot.forward_dynamics([0.0, 0.0], [1e200, 1e200], [0.0])

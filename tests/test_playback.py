@@ -556,3 +556,26 @@ def test_bad_times_are_refused(acrobot, tmp_path):
     run.t[5] = run.t[4]
     with pytest.raises(InputError, match=r"t\[5\]"):
         export_html(acrobot, run, tmp_path / "x.html")
+
+
+def test_cli_play_refuses_a_bad_speed_before_starting_a_viewer(acrobot, tmp_path, capsys):
+    saved = swing(acrobot, [1.0, 0.0], duration=0.1).save(tmp_path / "run.csv")
+    assert main(["play", str(saved), str(ACROBOT), "--speed", "0"]) == 1
+    err = capsys.readouterr().err
+    assert "--speed must be positive" in err and "meshcat URL" not in err
+
+
+def test_plot_arguments_are_checked(acrobot, tmp_path):
+    from underact.plots import plot_reference, plot_time_history, save_figure
+
+    run = swing(acrobot, [1.0, 0.0], duration=0.1)
+    with pytest.raises(ua.InputError, match="plot_time_history needs a Trajectory"):
+        plot_time_history("run.csv", acrobot)
+    with pytest.raises(ua.InputError, match="save_figure needs a matplotlib Figure"):
+        save_figure("figure", tmp_path / "a.png")
+    with pytest.raises(ua.InputError, match="dpi must be positive"):
+        save_figure(plot_time_history(run, acrobot), tmp_path / "a.png", dpi=-1)
+    with pytest.raises(ua.InputError, match=r"joint must index the passive joints \['shoulder'\] \(0..0\), got 5"):
+        plot_reference(ua.ArctanReference(acrobot, alpha=1.0), acrobot, joint=5)
+    with pytest.raises(ua.InputError, match="saved to a path"):
+        run.save(5)

@@ -127,7 +127,10 @@ def resolve_partition(
 def _as_names(names: Sequence[str], label: str) -> list[str]:
     if isinstance(names, str):
         return [names]
-    names = list(names)
+    try:
+        names = list(names)
+    except TypeError:
+        raise AnnotationError(f"{label}= must be a joint name or a list of them, got {names!r}") from None
     for name in names:
         if not isinstance(name, str):
             raise AnnotationError(f"{label}= must list joint names (str), got {name!r}")

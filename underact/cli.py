@@ -17,7 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .exceptions import UnderactError
-from .validation import writable_path
+from .validation import positive_number, writable_path
 
 __all__ = ["main", "build_parser"]
 
@@ -179,6 +179,7 @@ def run_play(args) -> int:
 
     if args.html:
         writable_path(args.html)
+    positive_number(args.speed, "--speed")  # before the banner below
     system = _load(args)
     trajectory = Trajectory.load(args.trajectory)
     if args.html:

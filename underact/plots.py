@@ -10,10 +10,12 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .exceptions import InputError  # noqa: E402
 from .trajectory import Trajectory  # noqa: E402
+from .validation import positive_number  # noqa: E402
 
 __all__ = [
     "plot_time_history",
@@ -34,6 +36,8 @@ def plot_time_history(trajectory: Trajectory, system=None, title: str | None = N
     shaded (swing-up orange, balance green), and switch times marked.
     Returns the matplotlib ``Figure``.
     """
+    if not isinstance(trajectory, Trajectory):
+        raise InputError(f"plot_time_history needs a Trajectory, got {trajectory!r}")
     fig, axes = plt.subplots(3, 1, figsize=(8, 7.5), sharex=True, constrained_layout=True)
     t = trajectory.t
     passive = set(system.passive_joints) if system is not None else set()
@@ -73,9 +77,12 @@ def _shade_modes(ax, trajectory: Trajectory) -> None:
 
 def save_figure(fig, path: str | Path, dpi: int = 150) -> Path:
     """Save ``fig`` (format from the suffix: .png, .svg, .pdf) and close it."""
+    if not isinstance(fig, Figure):
+        raise InputError(f"save_figure needs a matplotlib Figure, got {fig!r}")
     path = Path(path)
     if path.suffix.lower() not in (".png", ".svg", ".pdf"):
         raise InputError(f"cannot save a figure as {path.name!r}: use .png, .svg or .pdf")
+    dpi = positive_number(dpi, "dpi")
     try:
         fig.savefig(path, dpi=dpi)
     except OSError as err:
@@ -138,6 +145,9 @@ def plot_reference(reference, system, velocities=None, joint: int = 0, asymptote
     fig, ax = _new_axes(ax, (6, 4))
     velocities = np.linspace(-10, 10, 401) if velocities is None else np.asarray(velocities, float)
     q = system.hanging_configuration()
+    if not (isinstance(joint, (int, np.integer)) and 0 <= joint < system.n_passive):
+        raise InputError(f"joint must index the passive joints {list(system.passive_joints)} "
+                         f"(0..{system.n_passive - 1}), got {joint!r}")
     column = system.passive_index[joint]
     values = []
     for speed in velocities:

@@ -20,7 +20,7 @@ from numba.core.errors import TypingError
 
 from .annotations import declared_active_joints, read_urdf, resolve_partition
 from .dynamics import BlockIndex, PartitionedDynamics, interleave_cos_sin
-from .exceptions import InputError, ModelError
+from .exceptions import InputError, ModelError, SimulationError
 
 __all__ = ["System", "JointInfo", "load", "check_system", "wrap_angles", "link_name"]
 
@@ -100,6 +100,9 @@ def load(
     _refuse_mimic_joints(robot, path)
     if isinstance(package_dirs, (str, Path)):
         package_dirs = [package_dirs]
+    if package_dirs is not None and not (isinstance(package_dirs, (list, tuple))
+                                         and all(isinstance(p, (str, Path)) for p in package_dirs)):
+        raise ModelError(f"package_dirs must be a folder or a list of folders, got {package_dirs!r}")
     try:
         model = pin.buildModelFromUrdf(str(path))
     except (RuntimeError, ValueError) as err:
@@ -153,6 +156,8 @@ class System:
         self.model.gravity.linear = np.array([0.0, 0.0, -self.gravity])
         self.data = self.model.createData()
 
+        if self.model.nv == 0:
+            raise ModelError(f"{source}: the model has no movable joints (revolute, continuous or prismatic)")
         kinds = _joint_kinds(self.model, source)
         _check_inertias(self.model, self.data, source)
         names = [self.model.names[j] for j in range(1, self.model.njoints)]
@@ -195,6 +200,8 @@ class System:
         One of ``passive``/``active`` is required (a model carries no
         transmissions). ``gravity`` defaults to the model's own |g|.
         """
+        if not isinstance(model, pin.Model):
+            raise ModelError(f"from_pinocchio needs a pinocchio.Model, got {model!r}")
         if passive is None and active is None:
             from .exceptions import AnnotationError
 
@@ -362,7 +369,11 @@ class System:
         """
         q, v = self.check_state(q, v)
         tau = self.check_torque(tau)
-        return self.accelerations(self.to_pinocchio(q), v, tau)
+        qdd = self.accelerations(self.to_pinocchio(q), v, tau)
+        if not np.all(np.isfinite(qdd)):  # overflow, e.g. |v| ~ 1e200
+            raise SimulationError(f"{self.source}: the accelerations are not finite at q = {q.tolist()}, "
+                                  f"v = {v.tolist()}, tau = {tau.tolist()}: {qdd.tolist()}")
+        return qdd
 
     def accelerations(self, q_pin: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Unchecked forward dynamics at a Pinocchio configuration (hot path)."""

@@ -94,6 +94,8 @@ class Trajectory:
 
     def save(self, path: str | Path) -> Path:
         """Write to ``.csv`` (one column per signal, with a header) or ``.npz``."""
+        if not isinstance(path, (str, Path)):
+            raise InputError(f"a trajectory is saved to a path (str or Path), got {path!r}")
         path = Path(path)
         try:
             if path.suffix == ".npz":
