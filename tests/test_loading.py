@@ -240,7 +240,6 @@ def test_override_ignores_a_stale_transmission(tmp_path):
 
 @pytest.mark.parametrize("edit, message", [
     (('<mass value="1.0"/>', '<mass value="-1.0"/>'), "link 'link1' has mass -1 kg"),
-    (('iyy="0.2"', 'iyy="-0.2"'), "link 'link1' has an inertia tensor that is not positive semi-definite"),
     (('<mass value="1.0"/>\n      <inertia ixx="0.01" ixy="0" ixz="0" iyy="1.0" iyz="0" izz="1.0"/>',
       '<mass value="0.0"/>\n      <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>'),
      r"joint\(s\) \['elbow'\] move no mass or inertia \(link \['link2'\]\), so M\(q\) is singular"),
@@ -273,3 +272,19 @@ def test_wrong_kinds_of_load_argument_are_refused(tmp_path, acrobot):
 def test_overflowing_dynamics_are_an_error_not_nan(acrobot):
     with pytest.raises(ua.SimulationError, match="accelerations are not finite at q = \\[0.0, 0.0\\]"):
         acrobot.forward_dynamics([0.0, 0.0], [1e200, 1e200], [0.0])
+
+
+@pytest.mark.parametrize("tensor", [
+    # a rod along x at 60 degrees in the plane, rounded to 3 digits: its
+    # near-zero principal inertia becomes -3.9e-5 (files like this exist)
+    'ixx="0.0208" ixy="-0.0361" ixz="0" iyy="0.0625" iyz="0" izz="0.0833"',
+    'ixx="0.01" ixy="0" ixz="0" iyy="-0.2" iyz="0" izz="0.2"',  # plainly wrong, M still definite
+])
+def test_an_impossible_but_computable_inertia_loads_with_a_warning(tmp_path, tensor):
+    text = (URDF / "acrobot.urdf").read_text().replace(
+        'ixx="0.01" ixy="0" ixz="0" iyy="0.2" iyz="0" izz="0.2"', tensor, 1)
+    path = tmp_path / "rounded.urdf"
+    path.write_text(text)
+    with pytest.warns(ua.UnderactWarning, match=r"link 'link1' has an inertia tensor that is not positive semi"):
+        system = ua.load(path)
+    assert np.all(np.linalg.eigvalsh(system.dynamics([0.3, -1.0], [0.0, 0.0]).M) > 0)

@@ -10,6 +10,7 @@ the model's joint order. Continuous joints, which Pinocchio stores as a
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,7 +21,7 @@ from numba.core.errors import TypingError
 
 from .annotations import declared_active_joints, read_urdf, resolve_partition
 from .dynamics import BlockIndex, PartitionedDynamics, interleave_cos_sin
-from .exceptions import InputError, ModelError, SimulationError
+from .exceptions import InputError, ModelError, SimulationError, UnderactWarning
 
 __all__ = ["System", "JointInfo", "load", "check_system", "wrap_angles", "link_name"]
 
@@ -526,9 +527,11 @@ def _check_gravity(gravity: float, source: str) -> float:
 
 
 def _check_inertias(model: pin.Model, data: pin.Data, source: str) -> None:
-    """Refuse what would make M(q) indefinite or singular, naming the link: a
-    negative or non-finite mass, a rotational inertia that is not positive
-    semi-definite, or a joint that moves no inertia at all (M singular)."""
+    """Refuse what leaves the dynamics undefined, naming the link: a negative
+    or non-finite mass, or an M(q) that is not positive definite (a joint
+    that moves no inertia, say). A link inertia tensor that is not positive
+    semi-definite is physically impossible but computable: warned about (a
+    slender link's near-zero principal inertia rounded below zero, often)."""
     for j in range(1, model.njoints):
         body = model.inertias[j]
         link = link_name(model, j)
@@ -537,16 +540,21 @@ def _check_inertias(model: pin.Model, data: pin.Data, source: str) -> None:
             raise ModelError(f"{source}: link {link!r} has a non-finite mass or inertia")
         if body.mass < 0:
             raise ModelError(f"{source}: link {link!r} has mass {body.mass:g} kg; masses must be >= 0")
-        smallest = float(np.linalg.eigvalsh(rotational)[0])
-        if smallest < -1e-12 * max(1.0, float(np.max(np.abs(rotational)))):
-            raise ModelError(f"{source}: link {link!r} has an inertia tensor that is not positive "
-                             f"semi-definite (smallest eigenvalue {smallest:g} kg m^2)")
+        principal = np.linalg.eigvalsh(rotational)
+        if principal[0] < -1e-12 * max(1.0, abs(principal[-1])):
+            warnings.warn(f"{source}: link {link!r} has an inertia tensor that is not positive semi-definite "
+                          f"(principal inertias {np.round(principal, 6).tolist()} kg m^2): physically "
+                          "impossible, used as written", UnderactWarning, stacklevel=4)
     M = pin.crba(model, data, pin.neutral(model))
     scale = max(1.0, float(np.max(np.abs(np.diag(M)))))
     still = [model.names[j] for j in range(1, model.njoints) if M[model.idx_vs[j], model.idx_vs[j]] <= 1e-12 * scale]
     if still:
         raise ModelError(f"{source}: joint(s) {still} move no mass or inertia (link "
                          f"{[link_name(model, model.getJointId(name)) for name in still]}), so M(q) is singular")
+    eigenvalues = np.linalg.eigvalsh(M)
+    if eigenvalues[0] <= 1e-12 * scale:
+        raise ModelError(f"{source}: the mass matrix M(q) is not positive definite at q = 0 (eigenvalues "
+                         f"{eigenvalues.tolist()}): check the links' inertias")
 
 
 def link_name(model: pin.Model, joint: int) -> str:
