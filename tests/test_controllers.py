@@ -427,5 +427,6 @@ def test_an_error_inside_the_controller_reaches_the_user_unchanged(acrobot):
     def broken(t, q, v):
         raise ValueError("inside the user's law")
 
-    with pytest.raises(ValueError, match="inside the user's law"):
+    with pytest.raises(ValueError, match="inside the user's law") as caught:
         ua.simulate(acrobot, broken, [0.0, 0.0], [0.0, 0.0], duration=0.01)
+    assert type(caught.value) is ValueError  # not an InputError (a ValueError too) about the return value
