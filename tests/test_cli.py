@@ -9,6 +9,8 @@ import sys
 
 import pytest
 
+import underact as ua
+
 from conftest import ROOT, URDF
 
 
@@ -76,3 +78,17 @@ def test_a_file_error_is_reported_by_name_without_a_traceback(tmp_path):
                     "--repeats", "1", "--duration", "0.1")
     assert done.returncode == 1 and "Traceback" not in done.stderr
     assert str(blocker) in done.stderr and done.stderr.startswith("underact: error:")
+
+
+def test_an_output_of_an_unknown_kind_is_refused_before_the_run(tmp_path):
+    done = underact("swingup", URDF / "acrobot.urdf", "--duration", "100", "--plot", tmp_path / "run.jpg")
+    assert done.returncode == 1 and "use .png, .svg, .pdf" in done.stderr
+    assert "swing-up time" not in done.stdout
+
+
+def test_writable_path_accepts_folders_a_writer_creates(tmp_path):
+    from underact.validation import writable_path
+
+    assert writable_path(tmp_path / "new" / "deeper" / "gains.json", creates_folders=True).parent.name == "deeper"
+    with pytest.raises(ua.InputError, match="folder .*new does not exist"):
+        writable_path(tmp_path / "new" / "gains.json")

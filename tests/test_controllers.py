@@ -430,3 +430,10 @@ def test_an_error_inside_the_controller_reaches_the_user_unchanged(acrobot):
     with pytest.raises(ValueError, match="inside the user's law") as caught:
         ua.simulate(acrobot, broken, [0.0, 0.0], [0.0, 0.0], duration=0.01)
     assert type(caught.value) is ValueError  # not an InputError (a ValueError too) about the return value
+
+
+def test_ragged_vectors_are_refused_by_name(acrobot):
+    with pytest.raises(ua.InputError, match="ConstantReference's position must be a vector of numbers"):
+        ua.ConstantReference([[1.0, 2.0], [3.0]])
+    with pytest.raises(ua.InputError, match="posture .* must be a vector of numbers"):
+        ua.NonCollocatedPFL(acrobot, posture=[[1.0], [2.0, 3.0]])

@@ -242,7 +242,8 @@ def test_override_ignores_a_stale_transmission(tmp_path):
     (('<mass value="1.0"/>', '<mass value="-1.0"/>'), "link 'link1' has mass -1 kg"),
     (('<mass value="1.0"/>\n      <inertia ixx="0.01" ixy="0" ixz="0" iyy="1.0" iyz="0" izz="1.0"/>',
       '<mass value="0.0"/>\n      <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>'),
-     r"joint\(s\) \['elbow'\] move no mass or inertia \(link \['link2'\]\), so M\(q\) is singular"),
+     r"M\(q\) is singular or indefinite at every configuration tried: joint\(s\) \['elbow'\] move no mass "
+     r"or inertia \(link\(s\) \['link2'\]\)"),
 ])
 def test_physically_impossible_inertias_are_refused(tmp_path, edit, message):
     """An indefinite or singular M would give silently wrong dynamics."""
@@ -288,3 +289,28 @@ def test_an_impossible_but_computable_inertia_loads_with_a_warning(tmp_path, ten
     with pytest.warns(ua.UnderactWarning, match=r"link 'link1' has an inertia tensor that is not positive semi"):
         system = ua.load(path)
     assert np.all(np.linalg.eigvalsh(system.dynamics([0.3, -1.0], [0.0, 0.0]).M) > 0)
+
+
+SPHERICAL_PENDULUM = """<?xml version="1.0"?>
+<robot name="spherical">
+  <link name="base"/>
+  <link name="yoke"><inertial><mass value="0.0"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
+  <link name="bob"><inertial><origin xyz="0 0 -1"/><mass value="1.0"/>
+    <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.0"/></inertial></link>
+  <joint name="yaw" type="continuous"><parent link="base"/><child link="yoke"/><axis xyz="0 0 1"/></joint>
+  <joint name="pitch" type="continuous"><parent link="yoke"/><child link="bob"/><axis xyz="0 1 0"/></joint>
+  <transmission name="t"><type>transmission_interface/SimpleTransmission</type>
+    <joint name="pitch"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
+    <actuator name="m"><mechanicalReduction>1</mechanicalReduction></actuator></transmission>
+</robot>
+"""
+
+
+def test_a_mass_matrix_singular_at_one_configuration_only_loads(tmp_path):
+    """The bob hangs on the yaw axis at q = 0, so M is singular there, and
+    regular once it swings out: a valid model (it loaded before the checks)."""
+    path = tmp_path / "spherical.urdf"
+    path.write_text(SPHERICAL_PENDULUM)
+    system = ua.load(path)
+    assert np.linalg.eigvalsh(system.dynamics([0.0, 0.0], [0.0, 0.0]).M)[0] < 1e-9
+    assert np.linalg.eigvalsh(system.dynamics([0.0, 0.5], [0.0, 0.0]).M)[0] > 0.2

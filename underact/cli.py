@@ -125,9 +125,10 @@ def run_swingup(args) -> int:
     from .recipes import evaluate_swing_up, swing_up
     from .simulate import simulate
 
-    for path in (args.csv, args.plot, args.html):  # before the run, not after it
+    for path, suffixes in ((args.csv, (".csv", ".npz")), (args.plot, (".png", ".svg", ".pdf")),
+                           (args.html, ())):  # before the run, not after it
         if path:
-            writable_path(path)
+            writable_path(path, suffixes)
     system = _load(args)
     controller = swing_up(system, method=args.method, torque_limit=args.torque_limit, **_gains(args))
     q0 = system.hanging_configuration() + args.offset
@@ -242,7 +243,7 @@ def run_tune(args) -> int:
     from .executors import executor_from
     from .tuning import tune
 
-    writable_path(args.out)
+    writable_path(args.out, creates_folders=True)
     system = _load(args)
     with executor_from(args.workers, args.scheduler) as executor:
         result = tune(system, method=args.method, torque_limit=args.torque_limit, gains=_gains(args),

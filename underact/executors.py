@@ -33,6 +33,7 @@ __all__ = [
     "jsonable",
 ]
 
+
 class SerialExecutor(Executor):
     """Runs each task in this process as it is submitted (the default for few tasks)."""
 

@@ -82,7 +82,8 @@ def save_figure(fig, path: str | Path, dpi: int = 150) -> Path:
     path = Path(path)
     if path.suffix.lower() not in (".png", ".svg", ".pdf"):
         raise InputError(f"cannot save a figure as {path.name!r}: use .png, .svg or .pdf")
-    dpi = positive_number(dpi, "dpi")
+    if dpi != "figure":  # matplotlib's "the figure's own dpi"
+        dpi = positive_number(dpi, "dpi")
     try:
         fig.savefig(path, dpi=dpi)
     except OSError as err:

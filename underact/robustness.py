@@ -34,13 +34,19 @@ import pinocchio as pin
 from .batch import BatchDynamics, control_batch, simulate_batch
 from .controllers.scaling import natural_frequency
 from .exceptions import InputError, SimulationError
-from .executors import Journal, jsonable, map_items
-from .perturbations import EFFECTS, Perturbation, find_effect
+# the effects and the executor plumbing moved to their own modules; their
+# names stay importable from here, as before the split
+from . import executors, perturbations
+from .executors import (Journal, SerialExecutor, executor_from, executor_scope, jsonable,  # noqa: F401
+                        local_executor, map_items, progress_bar)
+from .perturbations import (CATEGORIES, EFFECTS, ActuatorLag, Effect, MeasurementDelay,  # noqa: F401
+                            Perturbation, Plant, TorqueNoise, TorquePulses, VelocityNoise, find_effect)
 from .recipes import METHODS, swing_up
 from .simulate import simulate
 from .system import System, link_name
 
 __all__ = [
+    # the battery's own
     "Criterion",
     "Recipe",
     "SystemSpec",
@@ -52,6 +58,9 @@ __all__ = [
     "battery",
     "BatteryResult",
     "plot_battery",
+    # moved to perturbations and executors, re-exported
+    *perturbations.__all__,
+    *executors.__all__,
 ]
 
 

@@ -10,6 +10,7 @@ the model's joint order. Continuous joints, which Pinocchio stores as a
 
 from __future__ import annotations
 
+import os
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -99,11 +100,7 @@ def load(
     path = Path(path)
     robot = read_urdf(path)
     _refuse_mimic_joints(robot, path)
-    if isinstance(package_dirs, (str, Path)):
-        package_dirs = [package_dirs]
-    if package_dirs is not None and not (isinstance(package_dirs, (list, tuple))
-                                         and all(isinstance(p, (str, Path)) for p in package_dirs)):
-        raise ModelError(f"package_dirs must be a folder or a list of folders, got {package_dirs!r}")
+    package_dirs = _folders(package_dirs)
     try:
         model = pin.buildModelFromUrdf(str(path))
     except (RuntimeError, ValueError) as err:
@@ -261,9 +258,11 @@ class System:
         """
         buf = self._q_pin
         if self._all_continuous:
+            if not isinstance(q, np.ndarray):  # a list would recompile the kernel at every call
+                q = self.check_state(q)[0]
             try:
                 interleave_cos_sin(q, buf)
-            except (TypingError, InputError):  # not a float vector, or the wrong size
+            except (TypingError, InputError):  # an array of another dtype, or the wrong size
                 interleave_cos_sin(self.check_state(q)[0], buf)
             return buf
         if not isinstance(q, np.ndarray) or q.shape != (self.n,) or q.dtype != float:
@@ -516,6 +515,16 @@ def _refuse_mimic_joints(robot, path: Path) -> None:
             )
 
 
+def _folders(package_dirs) -> list | None:
+    """``package_dirs`` as a list of folders: one path, or an iterable of them."""
+    if package_dirs is None or isinstance(package_dirs, (str, os.PathLike)):
+        return None if package_dirs is None else [package_dirs]
+    folders = list(package_dirs) if hasattr(package_dirs, "__iter__") else None
+    if folders is None or not all(isinstance(p, (str, os.PathLike)) for p in folders):
+        raise ModelError(f"package_dirs must be a folder or a list of folders, got {package_dirs!r}")
+    return folders
+
+
 def _check_gravity(gravity: float, source: str) -> float:
     try:
         g = float(gravity)
@@ -545,16 +554,18 @@ def _check_inertias(model: pin.Model, data: pin.Data, source: str) -> None:
             warnings.warn(f"{source}: link {link!r} has an inertia tensor that is not positive semi-definite "
                           f"(principal inertias {np.round(principal, 6).tolist()} kg m^2): physically "
                           "impossible, used as written", UnderactWarning, stacklevel=4)
-    M = pin.crba(model, data, pin.neutral(model))
-    scale = max(1.0, float(np.max(np.abs(np.diag(M)))))
-    still = [model.names[j] for j in range(1, model.njoints) if M[model.idx_vs[j], model.idx_vs[j]] <= 1e-12 * scale]
-    if still:
-        raise ModelError(f"{source}: joint(s) {still} move no mass or inertia (link "
-                         f"{[link_name(model, model.getJointId(name)) for name in still]}), so M(q) is singular")
-    eigenvalues = np.linalg.eigvalsh(M)
-    if eigenvalues[0] <= 1e-12 * scale:
-        raise ModelError(f"{source}: the mass matrix M(q) is not positive definite at q = 0 (eigenvalues "
-                         f"{eigenvalues.tolist()}): check the links' inertias")
+    # M may be singular at special configurations (a spherical pendulum's
+    # yaw at q = 0); it must be regular somewhere: q = 0 and three more
+    masses = [pin.crba(model, data, pin.integrate(model, pin.neutral(model), offset))
+              for offset in np.random.default_rng(0).uniform(-1.0, 1.0, (4, model.nv)) * [[0.0], [1.0], [2.0], [3.0]]]
+    if all(np.linalg.eigvalsh(M)[0] <= 1e-12 * max(1.0, float(np.max(np.diag(M)))) for M in masses):
+        still = [model.names[j] for j in range(1, model.njoints)
+                 if all(M[model.idx_vs[j], model.idx_vs[j]] <= 1e-12 * max(1.0, float(np.max(np.diag(M))))
+                        for M in masses)]
+        which = (f": joint(s) {still} move no mass or inertia (link(s) "
+                 f"{[link_name(model, model.getJointId(name)) for name in still]})" if still else "")
+        raise ModelError(f"{source}: the mass matrix M(q) is singular or indefinite at every configuration "
+                         f"tried{which}; check the links' masses and inertias")
 
 
 def link_name(model: pin.Model, joint: int) -> str:

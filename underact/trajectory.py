@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import os
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -94,7 +95,7 @@ class Trajectory:
 
     def save(self, path: str | Path) -> Path:
         """Write to ``.csv`` (one column per signal, with a header) or ``.npz``."""
-        if not isinstance(path, (str, Path)):
+        if not isinstance(path, (str, os.PathLike)):
             raise InputError(f"a trajectory is saved to a path (str or Path), got {path!r}")
         path = Path(path)
         try:
@@ -151,7 +152,7 @@ class Trajectory:
         header = rows[0]
         joints = [h[2:] for h in header if h.startswith("q:")]
         active = [h[4:] for h in header if h.startswith("tau:")]
-        n, m = len(joints), len(active)
+        n = len(joints)
         expected = ["t", *(f"q:{j}" for j in joints), *(f"v:{j}" for j in joints), *(f"tau:{j}" for j in active),
                     "mode", "saturated"]
         if header != expected:

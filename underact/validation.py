@@ -70,18 +70,28 @@ def finite_array(value, shape: tuple[int, ...], label: str) -> np.ndarray:
 def finite_vector(value, size: int | None, label: str) -> np.ndarray:
     """``value`` as a new float vector of ``size`` finite entries (any
     non-zero size when None); a scalar counts as one entry."""
-    if value is not None and np.ndim(value) == 0:
+    try:
+        dims = None if value is None else np.ndim(value)
+    except ValueError:  # ragged nesting
+        raise InputError(f"{label} must be a vector of numbers, got {value!r}") from None
+    if dims == 0:
         value = [value]
     if size is None:
-        size = max(1, len(value)) if value is not None and np.ndim(value) == 1 else 1
+        size = max(1, len(value)) if dims in (0, 1) else 1
     return finite_array(value, (size,), label)
 
 
-def writable_path(path) -> Path:
-    """``path`` as a Path whose folder exists and is writable: checked before
-    a long job, so its results are not lost at the end."""
+def writable_path(path, suffixes: tuple[str, ...] = (), creates_folders: bool = False) -> Path:
+    """``path`` as a Path that can be written, checked before a long job so
+    its results are not lost at the end: one of ``suffixes`` (when given),
+    and a folder that exists and is writable (with ``creates_folders``, for
+    writers that make missing folders: the nearest existing one)."""
     path = Path(path)
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise InputError(f"cannot write {path}: use {', '.join(suffixes)}")
     folder = path.parent
+    while creates_folders and not folder.exists() and folder != folder.parent:
+        folder = folder.parent
     if not folder.is_dir():
         raise InputError(f"cannot write {path}: folder {folder} does not exist")
     if not os.access(folder, os.W_OK):

@@ -498,7 +498,7 @@ def integrate(
     zero_dynamics(t0, x0)  # the reference's output checked, with a clear error
     t_eval = None if samples is None else np.linspace(t0, t_final, positive_integer(samples, "samples"))
     events = None
-    if bound is not None:
+    if bound is not None and bound != np.inf:  # inf: no bound
         bound = positive_number(bound, "bound")
         free = ~zero_dynamics.angles
 

@@ -56,8 +56,9 @@ class Reference(ABC):
         The controllers' compiled laws read ``size`` entries without bounds
         checks, so this default checks what the call returns: three float
         arrays of ``size`` entries (or one row per state of a stack), else
-        :class:`InputError`. underact's own references override it, skipping
-        the check and, where they need M, recomputing it.
+        :class:`InputError`. underact's references of the state (constant,
+        arctan, energy shaping, homoclinic) override it, skipping the check
+        and, where they need M, reusing the controller's.
         """
         output = self(t, q, v)
         try:
@@ -71,7 +72,7 @@ class Reference(ABC):
         for label, part in zip(("position", "velocity", "acceleration"), parts):
             if part.shape not in shapes:
                 raise InputError(f"reference {self!r} returned a {label} of shape {part.shape} at t = {t:g}, "
-                                 f"expected ({self.size},)")
+                                 f"expected {' or '.join(map(str, dict.fromkeys(shapes)))}")
         return parts
 
     def reset(self) -> None:
