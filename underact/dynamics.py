@@ -168,7 +168,9 @@ class BatchDynamics:
     """
 
     def __init__(self, system: System, threads: int | None = None) -> None:
-        self.system = system
+        from .system import check_system  # system.py imports this module
+
+        self.system = check_system(system)
         self.threads = (os.cpu_count() or 1) if threads is None else positive_integer(threads, "threads")
         self.pool = pin.ModelPool(system.model, self.threads)
 

@@ -221,6 +221,7 @@ def evaluate_swing_up(system: System, trajectory, goal=None, hold: float = 3.0,
                       tolerance: float = 0.05) -> SwingUpResult:
     """Success means every joint within ``tolerance`` (rad) of ``goal`` for
     the last ``hold`` seconds of the run."""
+    check_system(system)
     goal = system.upright_configuration() if goal is None else system.check_state(goal)[0]
     hold, tolerance = nonnegative_number(hold, "hold"), positive_number(tolerance, "tolerance")
     if trajectory.q.shape[1] != system.n:

@@ -19,7 +19,7 @@ import pinocchio as pin
 
 from ..dynamics import BatchDynamics
 from ..exceptions import InputError
-from ..system import System
+from ..system import System, check_system
 from ..validation import finite_array, finite_number, finite_vector
 from .base import as_gain, checked_states
 from .kernels import (arctan_position, arctan_positions, energy_shaping_position, energy_shaping_positions,
@@ -141,7 +141,7 @@ class ArctanReference(Reference):
 
     def __init__(self, system: System, alpha, gain: float = 1.0, driver=None) -> None:
 
-        self.system = system
+        self.system = check_system(system)
         self.alpha = as_gain(alpha, system.n_active, "alpha")
         self.gain = finite_number(gain, "gain")
         self.driver = _driver_matrix(system, driver)
@@ -266,7 +266,7 @@ class EnergyShapingReference(Reference):
         nudge: float = 0.05,
     ) -> None:
 
-        self.system = system
+        self.system = check_system(system)
         self.alpha = as_gain(alpha, system.n_active, "alpha")
         self.gain = finite_number(gain, "gain")
         self.nudge = finite_number(nudge, "nudge")
@@ -475,7 +475,7 @@ class HomoclinicReference(Reference):
 
     def __init__(self, system: System, alpha: float, goal: np.ndarray, gain: float = 3.0,
                  nudge: float = 0.05, samples: int = 721) -> None:
-
+        check_system(system)
         if system.n_passive != 1 or system.n_active != 1 or not system.is_angle[system.active_index[0]]:
             raise InputError(
                 f"{system.source}: HomoclinicReference needs one passive joint and one active "
