@@ -198,10 +198,7 @@ class BatchDynamics:
         if system._all_continuous:  # row k of Qp is to_pinocchio(Q[k]): one kernel over the raveled stack
             interleave_cos_sin(np.ascontiguousarray(Q).reshape(-1), Qp.reshape(-1))
             return Qp
-        Qp[:, system._plain_q] = Q[:, system._plain_v]
-        Qp[:, system._cos_q] = np.cos(Q[:, system._cont_v])
-        Qp[:, system._sin_q] = np.sin(Q[:, system._cont_v])
-        return Qp
+        return system._mixed_configuration(Q, Qp)
 
     def _rnea(self, Qp: np.ndarray, V: np.ndarray, A: np.ndarray) -> np.ndarray:
         out = np.empty_like(A)

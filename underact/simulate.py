@@ -8,6 +8,7 @@ from numba import njit
 from .exceptions import InputError, SimulationError
 from .system import System, check_system
 from .trajectory import Trajectory
+from .validation import finite_number
 
 __all__ = ["simulate"]
 
@@ -164,11 +165,10 @@ def all_finite(x):
 
 
 def _check_steps(duration, dt, control_dt, substeps) -> tuple[float, int, int]:
-    duration, dt = _number(duration, "duration"), _number(dt, "dt")
-    if not (np.isfinite(duration) and duration > 0):
-        raise InputError(f"duration must be positive, got {duration}")
-    if not (np.isfinite(dt) and dt > 0):
-        raise InputError(f"dt must be positive, got {dt}")
+    duration, dt = finite_number(duration, "duration"), finite_number(dt, "dt")
+    for value, label in ((duration, "duration"), (dt, "dt")):
+        if not value > 0:
+            raise InputError(f"{label} must be positive, got {value}")
     steps = duration / dt
     if steps < 1 - 1e-9 or steps > 1e8 or abs(steps - round(steps)) > 1e-6 * steps:
         raise InputError(f"duration = {duration} s must be a whole number (1 to 1e8) of steps dt = {dt} s")
@@ -176,19 +176,10 @@ def _check_steps(duration, dt, control_dt, substeps) -> tuple[float, int, int]:
         raise InputError(f"substeps must be a positive integer, got {substeps!r}")
     if control_dt is None:
         return dt, 1, int(substeps)
-    ratio = _number(control_dt, "control_dt") / dt
-    if not np.isfinite(ratio) or ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+    ratio = finite_number(control_dt, "control_dt") / dt
+    if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
         raise InputError(f"control_dt = {control_dt} must be a positive multiple of dt = {dt}")
     return dt, int(round(ratio)), int(substeps)
-
-
-def _number(value, label: str) -> float:
-    if isinstance(value, (bool, np.bool_)):
-        raise InputError(f"{label} must be a number, got {value!r}")
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{label} must be a number, got {value!r}") from None
 
 
 def _check_controller(controller, system: System) -> None:

@@ -269,11 +269,17 @@ class System:
             q = self.check_state(q)[0]
         if not self._has_continuous:
             return q
-        buf[self._plain_q] = q[self._plain_v]
-        angles = q[self._cont_v]
-        buf[self._cos_q] = np.cos(angles)
-        buf[self._sin_q] = np.sin(angles)
-        return buf
+        return self._mixed_configuration(q, buf)
+
+    def _mixed_configuration(self, q: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """``out`` (..., nq) = the Pinocchio configuration of ``q`` (..., n)
+        for a mix of continuous and other joints: the one state of
+        :meth:`to_pinocchio` and the stacks of the batched dynamics alike."""
+        out[..., self._plain_q] = q[..., self._plain_v]
+        angles = q[..., self._cont_v]
+        out[..., self._cos_q] = np.cos(angles)
+        out[..., self._sin_q] = np.sin(angles)
+        return out
 
     def from_pinocchio_configuration(self, q_pin: np.ndarray) -> np.ndarray:
         """Minimal coordinates (size n) of a Pinocchio configuration."""

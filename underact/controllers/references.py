@@ -140,7 +140,6 @@ class ArctanReference(Reference):
     has_derivatives = False
 
     def __init__(self, system: System, alpha, gain: float = 1.0, driver=None) -> None:
-
         self.system = check_system(system)
         self.alpha = as_gain(alpha, system.n_active, "alpha")
         self.gain = finite_number(gain, "gain")
@@ -265,7 +264,6 @@ class EnergyShapingReference(Reference):
         center=None,
         nudge: float = 0.05,
     ) -> None:
-
         self.system = check_system(system)
         self.alpha = as_gain(alpha, system.n_active, "alpha")
         self.gain = finite_number(gain, "gain")

@@ -44,7 +44,6 @@ class Supervisor(Controller):
         self.mode = "swing-up"
         self.switch_times: list[float] = []
 
-
     @property
     def torque_limit(self):
         """The swing-up's limit (informative: each wrapped controller applies its own)."""
@@ -108,4 +107,3 @@ class Supervisor(Controller):
     def __repr__(self) -> str:
         return (f"Supervisor(swing_up={self.swing_up!r}, balance={self.balance!r}, "
                 f"threshold={self.threshold:g}, exit_threshold={self.exit_threshold:g})")
-
