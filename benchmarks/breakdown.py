@@ -20,18 +20,18 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from underact import ArctanReference, CollocatedPFL, load, swing_up
-from underact.batch import BatchDynamics, _control_batch, _rk4_batch
-from underact.benchmark import machine_description, median_call_time
-from underact.controllers.kernels import collocated_control_packed
-from underact.simulate import _rk4_step, rk4_combine, rk4_stage
+from underact import ArctanReference, CollocatedPFL, load, models, swing_up
+from underact._kernels.integrators import rk4_combine, rk4_stage
+from underact.apps.benchmark import machine_description, median_call_time
+from underact.model.batch import BatchDynamics
+from underact.simulation.batch import control_batch, rk4_batch_step
+from underact.simulation.simulate import rk4_step
 
-ACROBOT = Path(__file__).resolve().parents[1] / "urdf" / "acrobot.urdf"
+ACROBOT = models.path("acrobot")
 
 
 def _table(title: str, whole: tuple[str, float], pieces: list[tuple[str, float]], unit: str) -> str:
@@ -52,8 +52,6 @@ def controller_call(calls: int) -> str:
     M = pin.crba(system.model, system.data, qp).copy()
     b = system.bias(qp, v).copy()
     ref = controller.reference.evaluate(0.0, q, v, M)
-    tau = np.empty(system.n_active)
-    kernel_arguments = (q, v, M, b, *ref, *controller._arguments_and_work, tau)
 
     def us(call):
         return median_call_time(call, calls) * 1e6
@@ -64,9 +62,9 @@ def controller_call(calls: int) -> str:
         ("cos/sin of the configuration (to_pinocchio)", us(lambda: system.to_pinocchio(q))),
         ("pin.crba", us(lambda: pin.crba(system.model, system.data, qp))),
         ("pin.nonLinearEffects (System.bias)", us(lambda: system.bias(qp, v))),
-        ("arctan reference (53), its kernel included", us(lambda: controller.reference.evaluate(0.0, q, v, M))),
-        (f"law kernel: entering it with {len(kernel_arguments)} arguments, and the law",
-         us(lambda: collocated_control_packed(*kernel_arguments))),
+        ("of which the arctan reference (53), its kernel included",
+         us(lambda: controller.reference.evaluate(0.0, q, v, M))),
+        ("law: the reference and the compiled law (11)", us(lambda: controller.law(0.0, q, v, M, b))),
     ]
     return _table("Acrobot CollocatedPFL call (target 3 us)", ("controller(t, q, v)", whole), pieces, "us")
 
@@ -102,7 +100,7 @@ def swing_up_step(calls: int) -> str:
          3 * us(lambda: rk4_stage(q, v, v, v, 5e-4, *out))
          + us(lambda: rk4_combine(q, v, v, v, v, v, v, v, v, 1e-3, *out))),
     ]
-    rk4 = us(lambda: _rk4_step(system, q, v, tau, 1e-3, stages))
+    rk4 = us(lambda: rk4_step(system, q, v, tau, 1e-3, stages))
     title = (f"Single swing-up, per 1 ms step over {duration:g} s (target 0.1 s per 10 s: 10 us a step; "
              f"the RK4 step alone {rk4:.2f} us)")
     return _table(title, ("simulate(...) wall time / steps", whole), pieces, "us")
@@ -125,11 +123,11 @@ def batched_step(runs: int, calls: int) -> str:
         return median_call_time(call, calls) * 1e3
 
     def step():
-        _rk4_batch(dynamics, Q, V, _control_batch(controller, 0.0, Q, V, dynamics, balancing), 1e-3)
+        rk4_batch_step(dynamics, Q, V, control_batch(controller, 0.0, Q, V, dynamics, balancing), 1e-3)
 
     pieces = [
         ("4 batched pin.abaInParallel (the RK4 stages)", 4 * ms(lambda: dynamics.accelerations(Q, V, tau))),
-        ("6 batched pin.rneaInParallel (M, b; centred M and gravity)", 6 * ms(lambda: dynamics._rnea(Qp, V, V))),
+        ("6 batched pin.rneaInParallel (M, b; centred M and gravity)", 6 * ms(lambda: dynamics.bias(Q, V, Qp))),
         ("potential energy, one pin call per state", ms(lambda: [pin.computePotentialEnergy(model, data, x)
                                                                  for x in Qp])),
         ("cos/sin of the configurations (6 stacks)", 6 * ms(lambda: dynamics.configurations(Q))),

@@ -1,6 +1,6 @@
 """Swing the paper's Acrobot up and watch it in meshcat.
 
-Run ``python examples/meshcat_playback.py`` from the repository root.
+Run ``python examples/meshcat_playback.py`` (from any folder).
 meshcat prints a URL such as http://127.0.0.1:7000/static/: open it in a
 browser and the playback starts as soon as the page connects; it loops until
 Ctrl-C. The server listens on loopback only, so on a remote machine forward
@@ -9,20 +9,18 @@ URL locally.
 
 To share a run instead, write one file that opens anywhere, offline::
 
-    from underact.playback import export_html
+    from underact.viz.playback import export_html
     export_html(acrobot, trajectory, "acrobot.html", ghost=goal)
 """
 
-from pathlib import Path
 
 import numpy as np
 
 import underact as ua
-from underact.playback import play
+from underact.viz.playback import play
 
-URDF = Path(__file__).resolve().parents[1] / "urdf" / "acrobot.urdf"
 
-acrobot = ua.load(URDF, gravity=9.8)  # Table 1 of the paper, g = 9.8
+acrobot = ua.load(ua.models.path("acrobot"), gravity=9.8)  # Table 1 of the paper, g = 9.8
 goal = acrobot.upright_configuration()
 controller = ua.swing_up(acrobot, goal=goal)
 trajectory = ua.simulate(acrobot, controller, acrobot.hanging_configuration(), np.zeros(acrobot.n),

@@ -1,6 +1,6 @@
 """Reproduce Section 3 of the paper: Figures 4-9 for the Acrobot of Table 1.
 
-Run ``python examples/paper_figures.py [DIR]`` from the repository root
+Run ``python examples/paper_figures.py [DIR]`` from any folder
 (default DIR: ``paper_figures``); the same as ``underact paper --out DIR``.
 First it shows the analysis behind Figures 5 and 8 with the library calls,
 then writes every figure and ``summary.json``. See
@@ -13,13 +13,12 @@ from pathlib import Path
 import numpy as np
 
 import underact as ua
-from underact.paper import reproduce, summary_text
-from underact.zero_dynamics import CollocatedZeroDynamics, NonCollocatedZeroDynamics, find_equilibria
+from underact.apps.paper import reproduce, summary_text
+from underact.analysis import CollocatedZeroDynamics, NonCollocatedZeroDynamics, find_equilibria
 
-URDF = Path(__file__).resolve().parents[1] / "urdf" / "acrobot.urdf"
 OUT = Path(sys.argv[1] if len(sys.argv) > 1 else "paper_figures")
 
-acrobot = ua.load(URDF, gravity=9.8)  # Table 1, g = 9.8
+acrobot = ua.load(ua.models.path("acrobot"), gravity=9.8)  # Table 1, g = 9.8
 
 # Eq. (57): the non-collocated loop holding q1 = pi/2 leaves the elbow free.
 noncollocated = NonCollocatedZeroDynamics(acrobot, ua.ConstantReference(np.pi / 2))

@@ -5,9 +5,15 @@ or active; underact partitions them as in Spong, "Partial Feedback
 Linearization of Underactuated Mechanical Systems", and builds the control
 laws (collocated and non-collocated PFL, LQR balance, swing-up), the
 analysis and the simulation around them.
+
+``import underact`` loads the core (model, control, simulation); the
+analysis, studies, viz and apps layers load on first use of one of their
+names (``ua.find_equilibria``, ``ua.battery``, ``ua.viz``, ...).
 """
 
-from .controllers import (
+from importlib import import_module
+
+from .control import (
     LQR,
     ArctanReference,
     CollocatedPFL,
@@ -19,9 +25,8 @@ from .controllers import (
     Reference,
     Supervisor,
     TimeReference,
+    swing_up,
 )
-from .coupling import CouplingReport, inertial_coupling
-from .dynamics import PartitionedDynamics
 from .exceptions import (
     AnnotationError,
     CouplingError,
@@ -32,27 +37,22 @@ from .exceptions import (
     UnderactError,
     UnderactWarning,
 )
-from .recipes import SwingUpResult, evaluate_swing_up, swing_up
-from .simulate import simulate
-from .system import JointInfo, System, load
-from .trajectory import Trajectory
-from .zero_dynamics import (
-    CollocatedZeroDynamics,
-    Equilibrium,
-    NonCollocatedZeroDynamics,
-    PhasePortrait,
-    ZeroDynamics,
-    ZeroDynamicsResponse,
-    classify,
-    find_equilibria,
-    phase_portrait,
-)
-from .tuning import Objective, TuneResult, tune
-from .robustness import battery
-from .sweeps import basin, gain_sweep
-from . import batch, models, resources  # noqa: E402  (submodules: ua.models.planar_chain, ua.batch.simulate_batch)
+from .model import CouplingReport, JointInfo, PartitionedDynamics, System, inertial_coupling, load, models
+from .model import resources
+from .simulation import SwingUpResult, Trajectory, evaluate_swing_up, simulate
+from .simulation import batch
 
 __version__ = "0.1.0"
+
+#: Names loaded on first use: name -> the module that defines it.
+_LAZY = {
+    **dict.fromkeys(["ZeroDynamics", "CollocatedZeroDynamics", "NonCollocatedZeroDynamics", "ZeroDynamicsResponse",
+                     "Equilibrium", "PhasePortrait", "find_equilibria", "classify", "phase_portrait"],
+                    "underact.analysis"),
+    **dict.fromkeys(["battery", "basin", "gain_sweep", "tune", "Objective", "TuneResult"], "underact.studies"),
+}
+#: Subpackages loaded on first use as attributes (``ua.viz``, ``ua.studies``, ...).
+_LAZY_MODULES = ("analysis", "studies", "viz", "apps")
 
 __all__ = [
     "load",
@@ -85,22 +85,23 @@ __all__ = [
     "SimulationError",
     "TorqueLimitError",
     "UnderactWarning",
-    "ZeroDynamics",
-    "CollocatedZeroDynamics",
-    "NonCollocatedZeroDynamics",
-    "ZeroDynamicsResponse",
-    "Equilibrium",
-    "PhasePortrait",
-    "find_equilibria",
-    "classify",
-    "phase_portrait",
-    "tune",
-    "Objective",
-    "TuneResult",
-    "battery",
-    "basin",
-    "gain_sweep",
+    *_LAZY,
     "batch",
     "models",
     "resources",
 ]
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        value = getattr(import_module(_LAZY[name]), name)
+    elif name in _LAZY_MODULES:
+        value = import_module(f"{__name__}.{name}")
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_LAZY, *_LAZY_MODULES})

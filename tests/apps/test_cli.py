@@ -1,0 +1,94 @@
+"""The ``underact`` command: conventions (--help, exit codes, stderr) and the
+README's main job."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+
+import pytest
+
+import underact as ua
+
+from support import ROOT, URDF
+
+
+def underact(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "underact.apps.cli", *map(str, args)], capture_output=True,
+                          text=True, cwd=cwd, timeout=600)
+
+
+def test_help_and_version():
+    done = underact("--help")
+    assert done.returncode == 0 and "swingup" in done.stdout and "info" in done.stdout
+    assert underact("--version").stdout.startswith("underact ")
+    assert underact("swingup", "--help").returncode == 0
+
+
+def test_usage_error_exits_2():
+    done = underact("swingup")
+    assert done.returncode == 2 and "URDF" in done.stderr
+
+
+def test_missing_file_is_an_error_on_stderr(tmp_path):
+    done = underact("info", tmp_path / "none.urdf")
+    assert done.returncode == 1 and done.stdout == ""
+    assert "none.urdf" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_info_reports_partition_and_coupling():
+    done = underact("info", URDF / "acrobot.urdf", "--gravity", "9.8")
+    assert done.returncode == 0
+    assert re.search(r"shoulder\s+continuous\s+passive", done.stdout)
+    assert re.search(r"elbow\s+continuous\s+active", done.stdout)
+    assert "strong inertial coupling holds" in done.stdout and "0.75" in done.stdout
+
+
+@pytest.mark.slow
+def test_readme_main_job_writes_plot(tmp_path):
+    readme = (ROOT / "README.md").read_text()
+    command = re.search(r"\.venv/bin/underact (swingup [^\n`]*)", readme).group(1).split()
+    outputs = []
+    for argument in ("--plot", "--html"):  # write into tmp_path, not the checkout
+        if argument in command:
+            i = command.index(argument) + 1
+            command[i] = str(tmp_path / command[i])
+            outputs.append(command[i])
+    assert "--plot" in command
+    done = underact(*command, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    assert re.search(r"swing-up time:\s+\d+\.\d+ s", done.stdout)
+    assert "balanced:        yes" in done.stdout
+    for path in outputs:
+        assert (tmp_path / path).is_file() and (tmp_path / path).stat().st_size > 10_000, path
+
+
+def test_an_unwritable_output_is_refused_before_the_run(tmp_path):
+    done = underact("swingup", URDF / "acrobot.urdf", "--duration", "100", "--plot", tmp_path / "no" / "run.png")
+    assert done.returncode == 1 and "Traceback" not in done.stderr
+    assert f"cannot write {tmp_path / 'no' / 'run.png'}: folder {tmp_path / 'no'} does not exist" in done.stderr
+    assert "swing-up time" not in done.stdout  # refused before simulating 100 s
+
+
+def test_a_file_error_is_reported_by_name_without_a_traceback(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    done = underact("robustness", URDF / "acrobot.urdf", "--out", blocker / "sub", "--effects", "mass",
+                    "--repeats", "1", "--duration", "0.1")
+    assert done.returncode == 1 and "Traceback" not in done.stderr
+    assert str(blocker) in done.stderr and done.stderr.startswith("underact: error:")
+
+
+def test_an_output_of_an_unknown_kind_is_refused_before_the_run(tmp_path):
+    done = underact("swingup", URDF / "acrobot.urdf", "--duration", "100", "--plot", tmp_path / "run.jpg")
+    assert done.returncode == 1 and "use .png, .svg, .pdf" in done.stderr
+    assert "swing-up time" not in done.stdout
+
+
+def test_writable_path_accepts_folders_a_writer_creates(tmp_path):
+    from underact._checks import writable_path
+
+    assert writable_path(tmp_path / "new" / "deeper" / "gains.json", creates_folders=True).parent.name == "deeper"
+    with pytest.raises(ua.InputError, match="folder .*new does not exist"):
+        writable_path(tmp_path / "new" / "gains.json")

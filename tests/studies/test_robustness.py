@@ -1,0 +1,274 @@
+"""Robustness battery, sweeps and tuning: perturbations act on the plant or the
+signals only, zero effects reproduce the nominal run, the numbers do not
+depend on the executor, journals survive interruption, bad input fails early."""
+
+from __future__ import annotations
+
+import json
+import pickle
+
+import numpy as np
+import pytest
+
+import underact as ua
+from underact.apps.cli import main
+from underact.exceptions import InputError
+from underact.studies.executors import SerialExecutor, local_executor
+from underact.studies.journal import Journal
+from underact.studies.perturbations import EFFECTS, Perturbation
+from underact.studies.battery import battery
+from underact.studies.criterion import Criterion
+from underact.studies.runs import run_all
+from underact.studies.specs import SystemSpec
+from underact.viz.studies import plot_battery
+from underact.studies.sweeps import basin, gain_sweep
+from underact.viz.studies import plot_map
+from underact.studies.tuning import load_gains, tune
+
+from support import URDF
+
+#: Short runs: the tests check the machinery, not whether 1 s is enough to swing up.
+SHORT = dict(duration=1.0, criterion=Criterion(hold=0.5), progress=False)
+
+
+class Probe:
+    """A controller that records the states it is shown and returns a fixed torque."""
+
+    mode = "probe"
+
+    def __init__(self, system):
+        self.system = system
+        self.seen = []
+
+    def __call__(self, t, q, v):
+        self.seen.append(np.r_[q, v])
+        return np.full(self.system.n_active, 0.7)
+
+    def reset(self):
+        self.seen = []
+
+
+def _signature(system, perturbation):
+    """What a perturbed plant and controller do over a fake run of 0.5 s:
+    the plant's accelerations after each control call, the torques
+    returned, and the states the controller saw."""
+    probe = Probe(system)
+    plant, controller = perturbation.apply(SystemSpec.of(system), system, probe,
+                                           np.random.SeedSequence(3), horizon=0.4)
+    controller.reset()
+    out = []
+    for t in np.arange(0.0, 0.5, 0.005):
+        q, v = np.array([-1.2 + t, 0.3]), np.array([1.0 - t, -0.5])
+        tau = controller(t, q, v)
+        out.append(np.r_[tau, plant.forward_dynamics(q, v, tau)])
+    return plant, np.array(out), np.array(probe.seen)
+
+
+@pytest.mark.parametrize("name", list(EFFECTS))
+def test_each_effect_changes_the_plant_or_the_signals_and_not_the_controller_model(acrobot, name):
+    effect = EFFECTS[name]
+    link = 2 if effect.per_link else None
+    q, v, tau = np.array([0.4, -0.8]), np.array([1.5, -2.0]), np.array([0.3])
+    before = acrobot.forward_dynamics(q, v, tau)
+    plant, outputs, seen = _signature(acrobot, Perturbation(name, effect.default_sizes(acrobot)[-1], link))
+    _, zero_outputs, zero_seen = _signature(acrobot, Perturbation(name, effect.zero, link))
+    assert plant is not acrobot
+    assert not (np.array_equal(outputs, zero_outputs) and np.array_equal(seen, zero_seen))
+    np.testing.assert_array_equal(acrobot.forward_dynamics(q, v, tau), before)
+
+
+def test_a_heavier_link_changes_the_plant_dynamics_only(acrobot):
+    controller = ua.swing_up(acrobot)
+    q, v, tau = np.array([0.4, -0.8]), np.array([1.5, -2.0]), np.array([0.3])
+    nominal_qdd = acrobot.forward_dynamics(q, v, tau)
+    assert acrobot.model.inertias[2].mass == 1.0  # Table 1
+    plant, _ = Perturbation("mass", 1.25, link=2).apply(SystemSpec.of(acrobot), acrobot, controller,
+                                                        np.random.SeedSequence(0), 1.0)
+    assert plant.model.inertias[2].mass == pytest.approx(1.25)
+    assert not np.allclose(plant.forward_dynamics(q, v, tau), nominal_qdd)
+    # the controller's model, shared with the nominal system, is untouched
+    assert controller.system is acrobot
+    assert acrobot.model.inertias[2].mass == 1.0
+    np.testing.assert_array_equal(acrobot.forward_dynamics(q, v, tau), nominal_qdd)
+
+
+def test_system_spec_survives_pickling_exactly(acrobot):
+    rebuilt = pickle.loads(pickle.dumps(SystemSpec.of(acrobot))).build()
+    q, v, tau = np.array([0.4, -0.8]), np.array([1.5, -2.0]), np.array([0.3])
+    np.testing.assert_array_equal(rebuilt.forward_dynamics(q, v, tau), acrobot.forward_dynamics(q, v, tau))
+    np.testing.assert_array_equal(rebuilt.upright_configuration(), acrobot.upright_configuration())
+
+
+def test_every_effect_at_zero_reproduces_the_nominal_swing_up_exactly(acrobot):
+    zero = {name: [effect.zero] for name, effect in EFFECTS.items()}
+    settings = {**SHORT, "duration": 0.6}
+    result = battery(acrobot, ranges=zero, repeats=1, executor=SerialExecutor(), **settings)
+    direct = ua.simulate(acrobot, ua.swing_up(acrobot), acrobot.hanging_configuration(), np.zeros(2),
+                         duration=settings["duration"])
+    assert len(result.records) == 3 * 2 + 8  # mass, com, inertia on both links; 8 other effects
+    for run in [result.nominal, *result.records]:
+        assert run["final_q"] == direct.q[-1].tolist()
+        assert run["final_v"] == direct.v[-1].tolist()
+        assert run["peak_torque"] == float(np.max(np.abs(direct.tau)))
+        assert run["energy"] == result.nominal["energy"]
+
+
+TINY = dict(effects=["mass", "velocity_noise", "pulses"],
+            ranges={"mass": [1.2], "velocity_noise": [0.2], "pulses": [2.0]}, repeats=2, seed=7, **SHORT)
+
+
+@pytest.fixture(scope="module")
+def tiny_serial(acrobot):
+    return battery(acrobot, executor=SerialExecutor(), **TINY)
+
+
+def test_the_seed_fixes_the_numbers_serially_and_on_a_process_pool(acrobot, tiny_serial):
+    noise = [r["final_q"] for r in tiny_serial.records if r["effect"] == "velocity_noise"]
+    assert noise[0] != noise[1]  # each repeat draws its own noise
+    assert tiny_serial.records != []
+    with local_executor(2) as pool:
+        pooled = battery(acrobot, executor=pool, **TINY)
+    assert pooled.records == tiny_serial.records
+    assert pooled.nominal == tiny_serial.nominal
+
+
+def test_the_seed_fixes_the_numbers_on_a_dask_cluster(acrobot, tiny_serial):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        on_dask = battery(acrobot, executor=client.get_executor(), **TINY)
+    assert on_dask.records == tiny_serial.records
+
+
+def test_battery_table_json_and_figure(tiny_serial, tmp_path):
+    table = tiny_serial.table()
+    assert "velocity_noise" in table and "overall score" in table
+    saved = json.loads(tiny_serial.save(tmp_path / "battery.json").read_text())
+    assert set(saved["category_success"]) == {"model", "noise", "disturbance"}
+    assert saved["score"] == pytest.approx(np.mean(list(saved["category_success"].values())))
+    plot_battery(tiny_serial, tmp_path / "battery.png")
+    assert (tmp_path / "battery.png").stat().st_size > 0
+
+
+class Item:
+    def __init__(self, key):
+        self.key = key
+
+
+def test_an_interrupted_job_keeps_its_finished_items_and_resumes(tmp_path):
+    path = tmp_path / "runs.jsonl"
+    items = [Item(f"item{i}") for i in range(5)]
+
+    def interrupted(item):
+        if item.key == "item2":
+            raise KeyboardInterrupt
+        return {"value": item.key}
+
+    with pytest.raises(KeyboardInterrupt):
+        run_all(items, SerialExecutor(), Journal(path, {"job": "test"}), function=interrupted)
+    assert Journal(path, {"job": "test"}).done == {"item0": {"value": "item0"}, "item1": {"value": "item1"}}
+    computed = []
+
+    def resumed(item):
+        computed.append(item.key)
+        return {"value": item.key}
+
+    results = run_all(items, SerialExecutor(), Journal(path, {"job": "test"}), function=resumed)
+    assert computed == ["item2", "item3", "item4"]
+    assert results == [{"value": f"item{i}"} for i in range(5)]
+    with pytest.raises(InputError, match="different job"):
+        Journal(path, {"job": "another"})
+
+
+def test_basin_batched_agrees_with_single_runs(acrobot, tmp_path):
+    grid = dict(resolution=(3, 2), x_range=(-0.5, 0.5), y_range=(-0.5, 0.5), executor=SerialExecutor(), **SHORT)
+    batched = basin(acrobot, **grid)
+    single = basin(acrobot, chunk=1, **grid)  # one state per item: no batch
+    assert batched.success.shape == (2, 3)
+    np.testing.assert_array_equal(batched.success, single.success)
+    for a, b in zip(batched.results, single.results):
+        np.testing.assert_allclose(a[0]["final_q"], b[0]["final_q"], atol=1e-8)
+    plot_map(batched, tmp_path / "basin.png")
+    assert (tmp_path / "basin.png").stat().st_size > 0
+
+
+def test_gain_sweep_runs_every_gain_from_every_start(acrobot, tmp_path):
+    hanging = np.r_[acrobot.hanging_configuration(), 0.0, 0.0]
+    sweep = gain_sweep(acrobot, x="kp", y=None, x_factors=[0.5, 2.0], starts=[hanging, hanging + 0.1],
+                       executor=SerialExecutor(), **SHORT)
+    assert sweep.success.shape == (1, 2)
+    assert [len(cell) for cell in sweep.results] == [2, 2]
+    assert sweep.results[0][0]["final_q"] != sweep.results[1][0]["final_q"]  # the gain matters
+    plot_map(sweep, tmp_path / "gains.png")
+
+
+@pytest.fixture
+def no_simulation(monkeypatch):
+    """Make any simulation fail the test: bad input must be refused before."""
+    def refuse(*args, **kwargs):
+        raise AssertionError("a simulation started")
+
+    monkeypatch.setattr("underact.studies.runs.simulate", refuse)
+    monkeypatch.setattr("underact.studies.runs.simulate_batch", refuse)
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda s: battery(s, ranges={"mass": [0.9, -1.1]}), "factors must be positive"),
+    (lambda s: battery(s, ranges={"viscous": [-0.1]}), ">= 0"),
+    (lambda s: battery(s, effects=["gravity"]), "unknown effect 'gravity'"),
+    (lambda s: battery(s, ranges={"wind": [1.0]}), "unknown effect 'wind'"),
+    (lambda s: battery(s, torque_limit=0.0), "torque_limit must be positive"),
+    (lambda s: battery(s, method="bangbang"), "method must be one of"),
+    (lambda s: basin(s, torque_limit=0.0), "torque_limit must be positive"),
+    (lambda s: basin(s, x="q7"), "unknown state coordinate"),
+    (lambda s: gain_sweep(s, x="stiffness"), "not a gain"),
+    (lambda s: gain_sweep(s, x_factors=[-1.0, 1.0]), "must be positive"),
+    (lambda s: tune(s, torque_limit=0.0), "torque_limit must be positive"),
+    (lambda s: tune(s, parameters=["bogus"]), "cannot tune"),
+    (lambda s: tune(s, objective={"speed": 1.0}), "unknown objective weights"),
+    (lambda s: Criterion(fraction=1.5), "fraction"),
+])
+def test_bad_input_is_refused_before_any_simulation(acrobot, no_simulation, call, message):
+    with pytest.raises(InputError, match=message):
+        call(acrobot)
+
+
+def _binding_limit(system, method):
+    """Half the peak torque the default swing-up uses unsaturated."""
+    trajectory = ua.simulate(system, ua.swing_up(system, method=method), system.hanging_configuration(),
+                             np.zeros(system.n), duration=20.0)
+    return 0.5 * float(np.max(np.abs(trajectory.tau)))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["acrobot", "pendubot"])
+def test_tuning_improves_the_objective_under_a_binding_limit(name, request):
+    system = request.getfixturevalue(name)
+    limit = _binding_limit(system, "collocated")
+    result = tune(system, torque_limit=limit, budget=9, progress=False)
+    assert result.default_results[0]["peak_torque"] == pytest.approx(limit)  # the limit binds
+    assert result.default_results[0]["success"], "the default gains no longer swing up under the limit"
+    assert result.cost < result.default_cost
+    assert result.success
+    tuned = ua.swing_up(system, torque_limit=limit, **result.gains)
+    trajectory = ua.simulate(system, tuned, system.hanging_configuration(), np.zeros(system.n), duration=20.0)
+    assert np.max(np.abs(trajectory.tau)) <= limit + 1e-12
+    assert ua.evaluate_swing_up(system, trajectory, tolerance=0.3, hold=2.0).success
+
+
+def test_cli_robustness_tune_and_swingup_with_gains(tmp_path, capsys):
+    urdf = str(URDF / "acrobot.urdf")
+    out = tmp_path / "battery"
+    assert main(["robustness", urdf, "--effects", "lag", "--repeats", "1", "--duration", "1",
+                 "--out", str(out)]) == 0
+    assert "lag" in capsys.readouterr().out
+    assert {p.name for p in out.iterdir()} == {"runs.jsonl", "robustness.json", "robustness.png"}
+    gains = tmp_path / "gains.json"
+    code = main(["tune", urdf, "--method", "noncollocated", "--budget", "8", "--duration", "1",
+                 "--out", str(gains)])
+    assert code in (0, 3)  # 1 s is too short to balance; the file is written either way
+    assert set(load_gains(gains, "noncollocated")) >= {"kp", "kd", "threshold", "R"}
+    assert main(["swingup", urdf, "--method", "noncollocated", "--gains", str(gains),
+                 "--duration", "0.5"]) in (0, 3)
+    assert main(["swingup", urdf, "--gains", str(gains)]) == 1
+    assert "noncollocated" in capsys.readouterr().err

@@ -1,0 +1,116 @@
+"""Argument checks shared across layers, each raising :class:`InputError`
+that names the argument."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .exceptions import InputError
+
+__all__ = ["positive_number", "finite_number", "nonnegative_number", "positive_integer", "finite_array",
+           "finite_vector", "check_vector", "writable_path"]
+
+
+def finite_number(value, label: str, kind: str = "a number") -> float:
+    """``value`` as a finite float (a bool is refused: it is not a quantity)."""
+    try:
+        if isinstance(value, (bool, np.bool_)):
+            raise TypeError
+        number = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{label} must be {kind}, got {value!r}") from None
+    if not np.isfinite(number):
+        raise InputError(f"{label} must be finite, got {value!r}")
+    return number
+
+
+def positive_number(value, label: str) -> float:
+    """``value`` as a finite float > 0."""
+    number = finite_number(value, label, "a positive number")
+    if not number > 0:
+        raise InputError(f"{label} must be positive, got {value!r}")
+    return number
+
+
+def nonnegative_number(value, label: str) -> float:
+    """``value`` as a finite float >= 0."""
+    number = finite_number(value, label)
+    if number < 0:
+        raise InputError(f"{label} must be non-negative, got {value!r}")
+    return number
+
+
+def positive_integer(value, label: str) -> int:
+    """``value`` as an int >= 1 (an integral float is accepted, a bool is not)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer, float, np.floating)) \
+            or not float(value).is_integer() or value < 1:
+        raise InputError(f"{label} must be a positive integer, got {value!r}")
+    return int(value)
+
+
+def finite_array(value, shape: tuple[int, ...], label: str) -> np.ndarray:
+    """``value`` as a new float array of exactly ``shape``, every entry finite."""
+    try:
+        if value is None:
+            raise TypeError
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{label} must be numbers of shape {shape}, got {value!r}") from None
+    if arr.shape != tuple(shape):
+        raise InputError(f"{label} has shape {arr.shape}, expected {tuple(shape)}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{label} must be finite, got {arr.tolist()}")
+    return arr
+
+
+def finite_vector(value, size: int | None, label: str) -> np.ndarray:
+    """``value`` as a new float vector of ``size`` finite entries (any
+    non-zero size when None); a scalar counts as one entry."""
+    try:
+        dims = None if value is None else np.ndim(value)
+    except ValueError:  # ragged nesting
+        raise InputError(f"{label} must be a vector of numbers, got {value!r}") from None
+    if dims == 0:
+        value = [value]
+    if size is None:
+        size = max(1, len(value)) if dims in (0, 1) else 1
+    return finite_array(value, (size,), label)
+
+
+def check_vector(x, size: int, label: str, hint: str = "") -> np.ndarray:
+    """``x`` as a float array (size,) of finite real numbers (a scalar for
+    size 1), else :class:`InputError` naming ``label`` (and ``hint``)."""
+    if x is None or np.iscomplexobj(x):
+        raise InputError(f"{label} must be a vector of {size} real numbers, got {x!r}")
+    try:
+        arr = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{label} must be a vector of {size} numbers, got {x!r}") from None
+    if arr.ndim == 0 and size == 1:
+        arr = arr.reshape(1)
+    if arr.shape != (size,):
+        raise InputError(f"{label} has shape {arr.shape}, expected ({size},){hint}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{label} = {arr} is not finite")
+    return arr
+
+
+def writable_path(path, suffixes: tuple[str, ...] = (), creates_folders: bool = False) -> Path:
+    """``path`` as a Path that can be written, checked before a long job so
+    its results are not lost at the end: one of ``suffixes`` (when given),
+    and a folder that exists and is writable (with ``creates_folders``, for
+    writers that make missing folders: the nearest existing one)."""
+    path = Path(path)
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise InputError(f"cannot write {path}: use {', '.join(suffixes)}")
+    folder = path.parent
+    while creates_folders and not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir():
+        raise InputError(f"cannot write {path}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise InputError(f"cannot write {path}: folder {folder} is not writable")
+    return path

@@ -1,0 +1,230 @@
+"""Controller timing: per-call latency, the Pinocchio floor, simulation speed
+and batched throughput. Run as ``underact bench`` or
+``python benchmarks/bench_controllers.py``; never part of the test verdicts
+(the test suite only checks that ``--quick`` runs and writes every row).
+
+Each latency is the median over repeated blocks of calls, after a warm-up,
+of the time per call. The floor of a model-based controller is its bare
+Pinocchio calls (CRBA and RNEA-based nonlinear effects) timed the same way.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .._checks import writable_path
+from ..control import LQR, ArctanReference, CollocatedPFL, NonCollocatedPFL, Supervisor, swing_up
+from ..exceptions import InputError
+from ..model import models
+from ..model.batch import BatchDynamics
+from ..model.system import System, load
+from ..simulation.batch import control_batch, simulate_batch
+from ..simulation.simulate import simulate
+
+__all__ = ["Row", "median_call_time", "run_benchmarks", "machine_description", "format_table",
+           "write_json"]
+
+CHAIN_SIZES = (2, 4, 8, 16, 32)
+
+
+@dataclass
+class Row:
+    """One measurement. ``value`` is in ``unit``; ``floor``/``ratio`` only
+    for per-call rows with a bare-Pinocchio reference."""
+
+    group: str
+    system: str
+    what: str
+    value: float
+    unit: str
+    floor: float | None = None
+    ratio: float | None = None
+
+
+def median_call_time(call: Callable[[], object], calls: int = 2000, repeats: int = 7) -> float:
+    """Median seconds per call over ``repeats`` blocks of ``calls``, after a warm-up block."""
+    for _ in range(max(1, calls // 10)):
+        call()
+    samples = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(calls):
+            call()
+        samples.append((time.perf_counter() - start) / calls)
+    return float(np.median(samples))
+
+
+def machine_description() -> dict[str, str | int]:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count() or 1, "python": platform.python_version(),
+            "pinocchio": pin.__version__, "numpy": np.__version__,
+            "date": time.strftime("%Y-%m-%d")}
+
+
+def _systems(quick: bool) -> list[tuple[str, System]]:
+    systems = [("acrobot", load(models.path("acrobot"), gravity=9.8)),
+               ("pendubot", load(models.path("pendubot"), gravity=9.8)),
+               ("gymnast", load(models.path("gymnast")))]
+    for n in CHAIN_SIZES:
+        for label, passive in (("base", [0]), ("half", list(range(0, n, 2)))):
+            systems.append((f"chain{n}-{label}", models.planar_chain([1.0] * n, [0.5] * n, passive=passive)))
+    return systems
+
+
+def _controllers(system: System) -> dict[str, Callable]:
+    lqr = LQR(system)
+    collocated = CollocatedPFL(system, ArctanReference(system, alpha=1.0), kp=50.0, kd=10.0)
+    # timing only: the coupling check (a configuration-space search) is skipped
+    noncollocated = NonCollocatedPFL(system, kp=50.0, kd=10.0, check_coupling=False, singular_tol=0.0)
+    supervisor = Supervisor(collocated, lqr, threshold=1.0)
+    return {"CollocatedPFL": collocated, "NonCollocatedPFL": noncollocated, "LQR": lqr,
+            "Supervisor": supervisor}
+
+
+def latency_rows(quick: bool) -> list[Row]:
+    """Per-call latency of dynamics and every controller, with the floor."""
+    calls = 30 if quick else 3000
+    rows = []
+    rng = np.random.default_rng(0)
+    for name, system in _systems(quick):
+        q, v = rng.uniform(-1, 1, system.n), rng.uniform(-1, 1, system.n)
+        qp = system.to_pinocchio(q).copy()
+        model, data = system.model, system.data
+        floor = median_call_time(lambda: (pin.crba(model, data, qp), pin.nonLinearEffects(model, data, qp, v)), calls)
+        aba = median_call_time(lambda: pin.aba(model, data, qp, v, np.zeros(system.n)), calls)
+        rows.append(Row("floor", name, "crba + nonLinearEffects", floor * 1e6, "us"))
+        rows.append(Row("floor", name, "aba", aba * 1e6, "us"))
+        rows.append(Row("latency", name, "System.dynamics", median_call_time(lambda: system.dynamics(q, v), calls) * 1e6,
+                        "us", floor * 1e6, median_call_time(lambda: system.dynamics(q, v), calls) / floor))
+        if system.n_passive > system.n_active:
+            continue
+        for label, controller in _controllers(system).items():
+            per_call = median_call_time(lambda: controller(0.0, q, v), calls)
+            reference = floor if label != "LQR" else None
+            rows.append(Row("latency", name, label, per_call * 1e6, "us",
+                            None if reference is None else reference * 1e6,
+                            None if reference is None else per_call / reference))
+            if label == "CollocatedPFL":
+                rows.append(Row("ratio", name, "CollocatedPFL / aba", per_call / aba, "x"))
+    return rows
+
+
+def simulation_rows(quick: bool) -> list[Row]:
+    """A 10 s Acrobot swing-up at dt = 1 ms, one trajectory (0.2 s in quick mode)."""
+    system = load(models.path("acrobot"), gravity=9.8)
+    controller = swing_up(system)
+    duration = 0.2 if quick else 10.0
+    start = time.perf_counter()
+    simulate(system, controller, system.hanging_configuration() + 0.05, np.zeros(2), duration=duration, dt=1e-3)
+    wall = time.perf_counter() - start
+    return [Row("simulation", "acrobot", f"swing-up {duration:g} s at dt = 1 ms, wall time", wall, "s"),
+            Row("simulation", "acrobot", "simulated seconds per wall second", duration / wall, "x")]
+
+
+def batch_rows(quick: bool) -> list[Row]:
+    """States per second of the batched paths."""
+    system = load(models.path("acrobot"), gravity=9.8)
+    batch = BatchDynamics(system)
+    rng = np.random.default_rng(1)
+    N = 101 if quick else 10_000
+    Q, V = rng.uniform(-3, 3, (N, 2)), rng.uniform(-3, 3, (N, 2))
+    tau = rng.uniform(-1, 1, (N, 1))
+    collocated = CollocatedPFL(system, ArctanReference(system, alpha=1.0), kp=50.0, kd=10.0)
+    noncollocated = NonCollocatedPFL(system, kp=50.0, kd=10.0)
+    repeats = 3 if quick else 10
+    rows = []
+    for label, call in (("aba", lambda: batch.accelerations(Q, V, tau)),
+                        ("M and h + phi", lambda: batch.terms(Q, V)),
+                        ("CollocatedPFL", lambda: control_batch(collocated, 0.0, Q, V, batch)),
+                        ("NonCollocatedPFL", lambda: control_batch(noncollocated, 0.0, Q, V, batch))):
+        per_batch = median_call_time(call, calls=1, repeats=repeats)
+        rows.append(Row("batch", "acrobot", f"{label}, N = {N}", per_batch / N * 1e6, "us/state"))
+    runs, duration = (5, 0.1) if quick else (1000, 10.0)
+    Q0 = system.hanging_configuration() + rng.uniform(-0.1, 0.1, (runs, 2))
+    start = time.perf_counter()
+    simulate_batch(system, swing_up(system), Q0, np.zeros((runs, 2)), duration=duration, dt=1e-3, record_every=100)
+    wall = time.perf_counter() - start
+    rows.append(Row("batch", "acrobot", f"closed-loop swing-up, {runs} runs x {duration:g} s, wall time", wall, "s"))
+    rows.append(Row("batch", "acrobot", "closed-loop simulated seconds per wall second (all runs)",
+                    runs * duration / wall, "x"))
+    return rows
+
+
+def drake_rows(quick: bool) -> list[Row]:
+    """Drake's AcrobotSpongController and Simulator, when pydrake is importable.
+
+    Drake's acrobot is its own model (Spong's 1995 parameters, theta1 = 0
+    hanging) and its Simulator integrates with error-controlled RK3, so the
+    wall times compare two complete swing-up pipelines, not one integrator.
+    """
+    try:
+        from pydrake.examples import AcrobotPlant, AcrobotSpongController
+        from pydrake.systems.analysis import Simulator
+        from pydrake.systems.framework import DiagramBuilder
+    except ImportError:
+        return [Row("drake", "acrobot", "pydrake not importable: skipped", float("nan"), "")]
+    builder = DiagramBuilder()
+    plant = builder.AddSystem(AcrobotPlant())
+    controller = builder.AddSystem(AcrobotSpongController())
+    builder.Connect(plant.get_output_port(0), controller.get_input_port(0))
+    builder.Connect(controller.get_output_port(0), plant.get_input_port(0))
+    diagram = builder.Build()
+    context = controller.CreateDefaultContext()
+    controller.get_input_port(0).FixValue(context, [0.1, 0.2, 0.0, 0.0])
+    output = controller.AllocateOutput()
+    per_call = median_call_time(lambda: controller.CalcOutput(context, output), 30 if quick else 3000)
+    runs = 5 if quick else 1000
+    rng = np.random.default_rng(2)
+    start = time.perf_counter()
+    for offset in rng.uniform(-0.1, 0.1, runs):
+        simulator = Simulator(diagram)
+        plant_context = diagram.GetMutableSubsystemContext(plant, simulator.get_mutable_context())
+        plant_context.SetContinuousState([offset, 0.0, 0.0, 0.0])
+        simulator.Initialize()
+        simulator.AdvanceTo(10.0)
+    wall = time.perf_counter() - start
+    return [Row("drake", "acrobot", "AcrobotSpongController per call (Python bindings)", per_call * 1e6, "us"),
+            Row("drake", "acrobot", f"Simulator swing-up, {runs} runs x 10 s one by one, wall time", wall, "s")]
+
+
+def run_benchmarks(quick: bool = False) -> dict:
+    """Every row, and the machine they ran on."""
+    rows = latency_rows(quick) + simulation_rows(quick) + batch_rows(quick) + drake_rows(quick)
+    return {"machine": machine_description(), "quick": quick, "rows": [asdict(r) for r in rows]}
+
+
+def format_table(result: dict) -> str:
+    lines = [f"{'group':<11}{'system':<16}{'what':<58}{'value':>12} {'unit':<9}{'floor':>9}{'ratio':>8}"]
+    for r in result["rows"]:
+        floor = f"{r['floor']:.2f}" if r["floor"] is not None else ""
+        ratio = f"{r['ratio']:.2f}" if r["ratio"] is not None else ""
+        lines.append(f"{r['group']:<11}{r['system']:<16}{r['what']:<58}{r['value']:>12.3f} {r['unit']:<9}"
+                     f"{floor:>9}{ratio:>8}")
+    m = result["machine"]
+    lines.append(f"machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, pin {m['pinocchio']}, {m['date']}")
+    return "\n".join(lines)
+
+
+def write_json(result: dict, path: str | Path) -> Path:
+    path = writable_path(path)
+    try:
+        path.write_text(json.dumps(result, indent=2, allow_nan=True))
+    except OSError as err:
+        raise InputError(f"cannot write {path}: {err.strerror or err}") from None
+    return path

@@ -1,0 +1,284 @@
+"""The ``underact`` command line.
+
+Subcommands: ``info`` (joints and the strong inertial coupling report),
+``swingup`` (simulate a swing-up, print the result, write a plot, a CSV or an
+HTML playback), ``play`` (replay a saved trajectory), ``bench`` (controller
+timing), ``paper`` (the paper's Figures 4-9), ``robustness`` and ``tune``.
+Errors go to stderr with exit code 1 (2 for a bad command line, 3 when a
+swing-up does not end balanced, 130 when interrupted).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+
+from .._checks import positive_number, writable_path
+from ..exceptions import UnderactError
+
+__all__ = ["main", "build_parser"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="underact",
+        description="Swing up, balance and analyse underactuated robots from a URDF.",
+    )
+    from .. import __version__
+
+    parser.add_argument("--version", action="version", version=f"underact {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    info = sub.add_parser("info", help="joints, passive/active partition and inertial coupling")
+    _add_model_arguments(info)
+    info.set_defaults(run=run_info)
+
+    swing = sub.add_parser("swingup", help="simulate a swing-up from hanging rest and balance")
+    _add_model_arguments(swing)
+    swing.add_argument("--method", choices=("collocated", "noncollocated"), default="collocated",
+                       help="partial feedback linearization used for the swing-up (default: collocated)")
+    swing.add_argument("--duration", type=float, default=20.0, help="simulated seconds (default: 20)")
+    swing.add_argument("--dt", type=float, default=1e-3, help="integration step in s (default: 0.001)")
+    swing.add_argument("--torque-limit", type=float, default=None, metavar="TAU",
+                       help="saturate every active joint at TAU N m (default: none)")
+    swing.add_argument("--offset", type=float, default=0.0, metavar="RAD",
+                       help="start this far from hanging rest in every joint (default: 0)")
+    swing.add_argument("--csv", metavar="PATH", help="write the trajectory as CSV")
+    swing.add_argument("--plot", metavar="PATH", help="write a time-history figure (.png/.svg/.pdf)")
+    swing.add_argument("--html", metavar="PATH", help="write a self-contained meshcat animation (.html)")
+    swing.add_argument("--gains", metavar="PATH", help="gains saved by 'underact tune' (JSON)")
+    swing.set_defaults(run=run_swingup)
+
+    replay = sub.add_parser("play", help="replay a saved trajectory in meshcat, live or as an HTML file")
+    replay.add_argument("trajectory", metavar="TRAJ", help="trajectory file (.csv or .npz, e.g. from swingup --csv)")
+    _add_model_arguments(replay)
+    replay.add_argument("--html", metavar="PATH",
+                        help="only write a self-contained animation (.html) instead of playing live")
+    replay.add_argument("--speed", type=float, default=1.0, help="playback rate (default: 1, real time)")
+    replay.add_argument("--loop", action="store_true", help="repeat until Ctrl-C")
+    replay.set_defaults(run=run_play)
+
+    bench = sub.add_parser("bench", help="time the controllers, simulation and batched paths")
+    bench.add_argument("--quick", action="store_true", help="few repetitions and small batches (seconds, not minutes)")
+    bench.add_argument("--json", metavar="PATH", help="also write the rows and the machine as JSON")
+    bench.set_defaults(run=run_bench)
+
+    paper = sub.add_parser("paper", help="reproduce the paper's Figures 4-9 and a summary.json")
+    paper.add_argument("--out", required=True, metavar="DIR", help="folder for the figures and summary.json")
+    paper.add_argument("--quick", action="store_true", help="shorter runs and coarser grids (seconds)")
+    paper.add_argument("--format", choices=("png", "svg", "pdf"), default="png", help="figure format (default: png)")
+    paper.add_argument("--urdf", metavar="URDF", help="Acrobot model (default: the bundled urdf/acrobot.urdf)")
+    paper.set_defaults(run=run_paper)
+
+    robust = sub.add_parser("robustness", help="success rate under model mismatch, friction, noise, lag, delay, pulses")
+    _add_scale_out_arguments(robust)
+    robust.add_argument("--effects", nargs="+", metavar="EFFECT", help="only these effects (default: all)")
+    robust.add_argument("--repeats", type=int, default=2, help="seeds per size of a random effect (default: 2)")
+    robust.add_argument("--out", metavar="DIR", help="folder for robustness.json, robustness.png and the "
+                        "runs.jsonl journal (default: robustness-<robot>)")
+    robust.set_defaults(run=run_robustness)
+
+    tuner = sub.add_parser("tune", help="tune swing-up and balance gains under a torque limit")
+    _add_scale_out_arguments(tuner)
+    tuner.add_argument("--budget", type=int, default=40, help="cost evaluations (default: 40)")
+    tuner.add_argument("--out", metavar="PATH", default="gains.json", help="tuned gains (default: gains.json); "
+                       "PATH.jsonl journals the evaluations")
+    tuner.set_defaults(run=run_tune)
+    return parser
+
+
+def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("urdf", metavar="URDF",
+                        help="URDF file (active joints from <transmission>) or a bundled model's name: "
+                        "acrobot, pendubot, gymnast")
+    parser.add_argument("--passive", nargs="+", metavar="JOINT", help="override: the passive joints")
+    parser.add_argument("--active", nargs="+", metavar="JOINT", help="override: the active joints")
+    parser.add_argument("--package-dir", action="append", default=[], metavar="DIR",
+                        help="folder to resolve package:// paths (repeatable)")
+    parser.add_argument("--gravity", type=float, default=9.81, help="m/s^2 along -z (default: 9.81)")
+
+
+def _load(args):
+    from ..model import models
+    from ..model.system import load
+
+    return load(models.resolve(args.urdf), passive=args.passive, active=args.active,
+                package_dirs=args.package_dir, gravity=args.gravity)
+
+
+def run_info(args) -> int:
+    from ..model.coupling import inertial_coupling
+
+    system = _load(args)
+    print(system)
+    print(f"{'joint':<16}{'type':<12}{'role':<9}{'range [rad or m]':<24}damping")
+    for joint in system.joints:
+        span = "unbounded" if not np.isfinite(joint.lower) else f"{joint.lower:+.3f} .. {joint.upper:+.3f}"
+        role = "passive" if joint.passive else "active"
+        print(f"{joint.name:<16}{joint.kind:<12}{role:<9}{span:<24}{joint.damping:g}")
+    print(inertial_coupling(system))
+    print(f"upright configuration: {np.round(system.upright_configuration(), 6).tolist()}")
+    return 0
+
+
+def run_swingup(args) -> int:
+    from ..control.swing_up import swing_up
+    from ..simulation.metrics import evaluate_swing_up
+    from ..simulation.simulate import simulate
+
+    for path, suffixes in ((args.csv, (".csv", ".npz")), (args.plot, (".png", ".svg", ".pdf")),
+                           (args.html, ())):  # before the run, not after it
+        if path:
+            writable_path(path, suffixes)
+    system = _load(args)
+    controller = swing_up(system, method=args.method, torque_limit=args.torque_limit, **_gains(args))
+    q0 = system.hanging_configuration() + args.offset
+    trajectory = simulate(system, controller, q0, np.zeros(system.n), duration=args.duration,
+                          dt=args.dt, progress=sys.stderr.isatty())
+    result = evaluate_swing_up(system, trajectory)
+    switch = f"{result.swing_up_time:.3f} s" if result.swing_up_time is not None else "never"
+    print(f"system:          {system}")
+    print(f"method:          {args.method}")
+    print(f"swing-up time:   {switch}")
+    print(f"peak torque:     {np.round(result.peak_torque, 3).tolist()} N m")
+    print(f"final error:     {result.final_error:.4g} rad")
+    print(f"balanced:        {'yes' if result.success else 'no'}")
+    if args.csv:
+        print(f"trajectory:      {trajectory.save(args.csv)}")
+    if args.plot:
+        from ..viz.plots import plot_time_history, save_figure
+
+        fig = plot_time_history(trajectory, system, title=f"{system.model.name}: {args.method} swing-up")
+        print(f"plot:            {save_figure(fig, args.plot)}")
+    if args.html:
+        from ..viz.playback import export_html
+
+        page = export_html(system, trajectory, args.html, ghost=system.upright_configuration())
+        print(f"animation:       {page}")
+    if not result.success:
+        print(f"underact: {args.urdf}: did not swing up and balance within {args.duration:g} s"
+              + (f" under a {args.torque_limit:g} N m limit" if args.torque_limit else ""),
+              file=sys.stderr)
+        return 3
+    return 0
+
+
+def run_bench(args) -> int:
+    from .benchmark import format_table, run_benchmarks, write_json
+
+    if args.json:
+        writable_path(args.json)
+    result = run_benchmarks(quick=args.quick)
+    print(format_table(result))
+    if args.json:
+        print(f"json: {write_json(result, args.json)}")
+    return 0
+
+
+def run_play(args) -> int:
+    from ..simulation.trajectory import Trajectory
+    from ..viz.playback import export_html, play
+
+    if args.html:
+        writable_path(args.html)
+    positive_number(args.speed, "--speed")  # before the banner below
+    system = _load(args)
+    trajectory = Trajectory.load(args.trajectory)
+    if args.html:
+        print(f"animation:       {export_html(system, trajectory, args.html)}")
+        return 0
+    print("underact: open the meshcat URL below in a browser (on a remote machine, forward its port, "
+          "e.g. ssh -L 7000:127.0.0.1:7000 HOST); playback starts when it connects", file=sys.stderr)
+    play(system, trajectory, speed=args.speed, loop=args.loop)
+    return 0
+
+
+def run_paper(args) -> int:
+    from .paper import reproduce, summary_text
+
+    summary = reproduce(args.out, quick=args.quick, urdf=args.urdf, fmt=args.format)
+    print(summary_text(summary))
+    print(f"summary:         {args.out}/summary.json")
+    return 0
+
+
+def _add_scale_out_arguments(parser: argparse.ArgumentParser) -> None:
+    """Model, controller and executor arguments of the robustness and tune commands."""
+    _add_model_arguments(parser)
+    parser.add_argument("--method", choices=("collocated", "noncollocated"), default="collocated",
+                        help="swing-up method (default: collocated)")
+    parser.add_argument("--torque-limit", type=float, default=None, metavar="TAU",
+                        help="saturate every active joint at TAU N m (default: none)")
+    parser.add_argument("--gains", metavar="PATH", help="start from gains saved by 'underact tune'")
+    parser.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run (default: 20)")
+    parser.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: one per core)")
+    parser.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster, e.g. tcp://host:8786")
+
+
+def _gains(args) -> dict:
+    from ..studies.tuning import load_gains
+
+    return load_gains(args.gains, args.method) if args.gains else {}
+
+
+def run_robustness(args) -> int:
+    from pathlib import Path
+
+    from ..studies import runs
+    from ..studies.battery import battery
+    from ..studies.executors import executor_from
+    from ..viz.studies import plot_battery
+
+    system = _load(args)
+    out = Path(args.out or f"robustness-{system.model.name}")
+    with executor_from(args.workers, args.scheduler, preload=(runs.__name__,)) as executor:
+        result = battery(system, method=args.method, torque_limit=args.torque_limit, gains=_gains(args),
+                         effects=args.effects, repeats=args.repeats, duration=args.duration,
+                         executor=executor, out=out / "runs.jsonl")
+    print(result.table())
+    print(f"json:   {result.save(out / 'robustness.json')}")
+    plot_battery(result, out / "robustness.png")
+    print(f"figure: {out / 'robustness.png'}")
+    return 0
+
+
+def run_tune(args) -> int:
+    from ..studies import runs
+    from ..studies.executors import executor_from
+    from ..studies.tuning import tune
+
+    writable_path(args.out, creates_folders=True)
+    system = _load(args)
+    with executor_from(args.workers, args.scheduler, preload=(runs.__name__,)) as executor:
+        result = tune(system, method=args.method, torque_limit=args.torque_limit, gains=_gains(args),
+                      budget=args.budget, duration=args.duration, executor=executor,
+                      out=f"{args.out}.jsonl")
+    print(result.table())
+    print(f"gains: {result.save(args.out)}")
+    if not result.success:
+        print(f"underact: {args.urdf}: no gains tried swing up and balance", file=sys.stderr)
+        return 3
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.run(args)
+    except UnderactError as err:
+        print(f"underact: error: {err}", file=sys.stderr)
+        return 1
+    except OSError as err:  # a file that cannot be read or written; the message names it
+        print(f"underact: error: {err}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("underact: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,33 @@
+"""The control layer: one law per module, each a callable
+``controller(t, q, v) -> tau`` with ``reset()``; the references of their
+outer loops; and the swing-up recipe that assembles them."""
+
+from .base import Controller
+from .collocated import CollocatedPFL
+from .lqr import LQR
+from .noncollocated import NonCollocatedPFL
+from .references import (
+    ArctanReference,
+    ConstantReference,
+    EnergyShapingReference,
+    HomoclinicReference,
+    Reference,
+    TimeReference,
+)
+from .supervisor import Supervisor
+from .swing_up import swing_up
+
+__all__ = [
+    "Controller",
+    "CollocatedPFL",
+    "NonCollocatedPFL",
+    "LQR",
+    "Supervisor",
+    "Reference",
+    "ConstantReference",
+    "TimeReference",
+    "ArctanReference",
+    "EnergyShapingReference",
+    "HomoclinicReference",
+    "swing_up",
+]

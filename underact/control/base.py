@@ -1,0 +1,203 @@
+"""What every controller shares: the call protocol and torque saturation."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+import pinocchio as pin
+
+from .._kernels.saturation import saturate_in_place
+from ..exceptions import InputError
+from ..model.system import System, check_system
+
+__all__ = ["Controller", "ModelBasedController", "as_gain", "as_torque_limit", "angle_flags", "stacked",
+           "checked_states"]
+
+FLOAT = np.dtype(float)
+
+
+class Controller(ABC):
+    """A control law ``tau = controller(t, q, v)`` with ``reset()``.
+
+    ``tau`` holds the active torques, ordered as ``system.active_joints``.
+    With a ``torque_limit`` the law's demand is saturated to
+    ``[-limit, limit]`` per joint; ``saturation_count`` counts the calls that
+    clipped and ``peak_demand`` keeps the largest unclipped |tau| per joint,
+    so a run can report how much the limit bound. Without a limit neither is
+    tracked (the applied torque is the demand; a Trajectory records it).
+    """
+
+    #: Label of what the controller is doing, recorded by the simulator.
+    mode: str = "control"
+
+    def __init__(self, system: System, torque_limit=None) -> None:
+        self.system = check_system(system)
+        self.torque_limit = as_torque_limit(torque_limit, system)
+        self.saturation_count = 0
+        self.peak_demand = np.zeros(system.n_active)
+        self._state_shape = (system.n,)
+
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Active torques at time ``t`` and state ``(q, v)``.
+
+        ``q`` and ``v`` go on as given when they are float arrays of n entries
+        (checked by a few attribute compares: this runs at every control
+        step), else through :meth:`System.check_state`, which converts
+        sequences and raises :class:`InputError` naming what is wrong. The
+        compiled laws index without bounds checks, so nothing else reaches them.
+        """
+        try:
+            fits = q.shape == v.shape == self._state_shape and q.dtype is FLOAT and v.dtype is FLOAT
+        except AttributeError:
+            fits = False
+        if not fits:
+            q, v = self.system.check_state(q, v)
+        return self._control(t, q, v)
+
+    def _control(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The call on a state already checked: the law, saturated."""
+        tau = self.compute(t, q, v)
+        if self.torque_limit is None:
+            return tau
+        tau = np.asarray(tau, dtype=float)  # a subclass may return a list
+        if saturate_in_place(tau, self.torque_limit, self.peak_demand):
+            self.saturation_count += 1
+        return tau
+
+    @abstractmethod
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The unsaturated law, as a new float array (m,) that the caller may keep."""
+
+    def reset(self) -> None:
+        """Forget internal state and saturation statistics."""
+        self.saturation_count = 0
+        self.peak_demand[:] = 0.0
+
+    def batch_torques(self, t: float, Q: np.ndarray, V: np.ndarray, dynamics, balancing: np.ndarray) -> np.ndarray:
+        """Saturated torques (N, m) at checked stacked states.
+
+        Parameters
+        ----------
+        t
+            Time (s).
+        Q, V
+            Stacked states (N, n), already checked.
+        dynamics
+            A :class:`~underact.model.batch.BatchDynamics` that supplies the terms.
+        balancing
+            A Supervisor's per-state mode (N,), updated in place.
+
+        Returns
+        -------
+        numpy.ndarray
+            Torques (N, m).
+
+        Raises
+        ------
+        InputError
+            The controller has no batched law.
+        """
+        raise InputError(
+            f"{type(self).__name__} has no batched law; batched evaluation supports "
+            "CollocatedPFL, NonCollocatedPFL, LQR and Supervisor"
+        )
+
+    def saturate(self, tau: np.ndarray) -> np.ndarray:
+        """Clip torques of any shape (..., m) to the limit, with no bookkeeping."""
+        if self.torque_limit is None:
+            return tau
+        return np.clip(tau, -self.torque_limit, self.torque_limit)
+
+    def _limit_repr(self) -> str:
+        return "" if self.torque_limit is None else f", torque_limit={self.torque_limit.tolist()}"
+
+
+class ModelBasedController(Controller):
+    """A law of the state and the dynamics terms: ``law(t, q, v, M, bias)``
+    with ``bias = h + phi``.
+
+    The single-state call evaluates M by CRBA and the bias by RNEA;
+    :func:`~underact.simulation.batch.control_batch` supplies them for N
+    states at once. ``law`` takes one state ((n,), (n, n)) or stacks
+    ((N, n), (N, n, n)) and runs a compiled kernel on it, the batched kernel
+    being the single-state one looped over rows.
+    """
+
+    def compute(self, t, q, v):
+        system = self.system
+        qp = system.to_pinocchio(q)
+        return self.law(t, q, v, pin.crba(system.model, system.data, qp), system.bias(qp, v))
+
+    def batch_torques(self, t, Q, V, dynamics, balancing):
+        M, bias = dynamics.terms(Q, V)
+        return self.saturate(self.law(t, Q, V, M, bias))
+
+    @abstractmethod
+    def law(self, t: float, q: np.ndarray, v: np.ndarray, M: np.ndarray, bias: np.ndarray) -> np.ndarray:
+        """Unsaturated torques from the state and ``M``, ``bias = h + phi``.
+
+        Unchecked (the hot path): float arrays q, v (n,), M (n, n), bias
+        (n,), or their stacks. The controller call and
+        :func:`~underact.simulation.batch.control_batch` check their inputs first.
+        """
+
+
+def as_gain(value, size: int, label: str) -> np.ndarray:
+    """A diagonal gain as a vector of ``size`` non-negative entries."""
+    arr = _numbers(value, label)
+    if arr.ndim == 0:
+        arr = np.full(size, float(arr))
+    if arr.shape != (size,):
+        raise InputError(f"{label} has shape {arr.shape}, expected a scalar or ({size},)")
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise InputError(f"{label} must be finite and non-negative, got {arr.tolist()}")
+    return arr
+
+
+def as_torque_limit(value, system: System) -> np.ndarray | None:
+    """``None``, or a positive limit per active joint (N m, or N)."""
+    if value is None:
+        return None
+    arr = _numbers(value, "torque_limit")
+    if arr.ndim == 0:
+        arr = np.full(system.n_active, float(arr))
+    if arr.shape != (system.n_active,):
+        raise InputError(
+            f"torque_limit has shape {arr.shape}, expected a scalar or one value per "
+            f"active joint {list(system.active_joints)}"
+        )
+    if not np.all(arr > 0):
+        raise InputError(f"torque_limit must be positive, got {arr.tolist()}")
+    return arr
+
+
+def _numbers(value, label: str) -> np.ndarray:
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{label} must be a number or a vector of numbers, got {value!r}") from None
+
+
+def angle_flags(system: System, index: np.ndarray) -> np.ndarray:
+    """Which entries of ``q[index]`` are angles (their errors are wrapped)."""
+    return np.ascontiguousarray(system.is_angle[index], dtype=np.bool_)
+
+
+def stacked(count: int, *arrays: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Each array as ``count`` rows (a read-only view: a reference may return
+    one value for a whole stack of states)."""
+    return tuple(np.broadcast_to(x, (count, x.shape[-1])) for x in arrays)
+
+
+def checked_states(system: System, q, v) -> tuple[np.ndarray, np.ndarray]:
+    """One state (n,) or a stack (N, n) as float arrays, or :class:`InputError`
+    naming the shapes: the entry of the references' and LQR's public calls,
+    whose kernels index without bounds checks (controllers pass checked
+    states to :meth:`Reference.evaluate`). Entries may be NaN: the
+    zero-dynamics analysis passes NaN where a reference must not read."""
+    q, v = np.atleast_1d(np.asarray(q, dtype=float)), np.atleast_1d(np.asarray(v, dtype=float))
+    if q.ndim > 2 or q.shape[-1] != system.n or v.shape != q.shape:
+        raise InputError(f"states must be ({system.n},) or (N, {system.n}) arrays of the same "
+                         f"shape, got q {q.shape} and v {v.shape}")
+    return q, v

@@ -1,0 +1,71 @@
+"""Collocated partial feedback linearization, eqs. (7)-(15) and (55)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._kernels.collocated import CollocatedLaw
+from ..model.system import System
+from .base import ModelBasedController, stacked
+from .outer_loop import OuterLoop, check_reference
+from .references import Reference
+
+__all__ = ["CollocatedPFL"]
+
+
+class CollocatedPFL(ModelBasedController):
+    """Linearize the active joints: ``tau = M22bar v2 + h2bar + phi2bar``, eq. (11).
+
+    The active accelerations then equal ``v2`` (eq. 13), chosen by the outer
+    loop from the reference of the active joints: tracking (15) or
+    realizable (55). Computed as ``tau = M21 q1dd + M22 v2 + h2 + phi2`` with
+    ``q1dd = -M11^-1 (M12 v2 + h1 + phi1)`` (eq. 7), which equals (11) and
+    needs one l x l solve: with ``r = M [0; v2] + h + phi``,
+    ``q1dd = -M11^-1 r1`` and ``tau = r2 + M21 q1dd``, in one compiled
+    kernel.
+
+    Parameters
+    ----------
+    system
+        The system.
+    reference
+        Desired active joint positions (default: hold the current zero).
+    kp, kd
+        Outer-loop gains (1/s^2, 1/s), scalars or one per active joint.
+    outer_loop
+        ``"tracking"`` (15), ``"realizable"`` (55) or ``"auto"`` (tracking
+        when the reference has derivatives).
+    torque_limit
+        Saturation per active joint (None: unlimited).
+    """
+
+    mode = "swing-up"
+
+    def __init__(self, system: System, reference: Reference | None = None, kp=50.0, kd=10.0,
+                 outer_loop: str = "auto", torque_limit=None) -> None:
+        super().__init__(system, torque_limit)
+        m = system.n_active
+        self.reference = check_reference(reference, m, np.zeros(m), "active")
+        outer = OuterLoop(system, "active", self.reference, kp, kd, outer_loop)
+        self.outer_loop, self.kp, self.kd = outer.loop, outer.kp, outer.kd
+        self._law = CollocatedLaw(system.n, system.passive_index, system.active_index, outer.kp, outer.kd,
+                                  outer.wrap, outer.tracking)
+
+    @property
+    def last_v2(self) -> np.ndarray:
+        """The commanded active accelerations v2 of the last call ((N, m) after a batched call)."""
+        return self._law.last_commanded()
+
+    def law(self, t, q, v, M, bias):
+        ref_q, ref_v, ref_a = self.reference.evaluate(t, q, v, M)
+        if q.ndim == 1:
+            return self._law.torque(q, v, M, bias, ref_q, ref_v, ref_a)
+        return self._law.torques(q, v, M, bias, *stacked(len(q), ref_q, ref_v, ref_a))
+
+    def reset(self) -> None:
+        super().reset()
+        self.reference.reset()
+
+    def __repr__(self) -> str:
+        return (f"CollocatedPFL({self.reference!r}, kp={self.kp.tolist()}, kd={self.kd.tolist()}, "
+                f"outer_loop={self.outer_loop!r}{self._limit_repr()})")

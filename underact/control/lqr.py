@@ -1,0 +1,127 @@
+"""LQR balance at an equilibrium, from the linearization of the dynamics."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import LinAlgError, solve_continuous_are
+
+from .._kernels.lqr import LQRLaw
+from ..exceptions import InputError
+from ..model.scales import natural_frequency, torque_scale
+from ..model.system import System
+from .base import Controller, angle_flags, checked_states
+
+__all__ = ["LQR"]
+
+
+class LQR(Controller):
+    """``tau = tau_eq - K (x - x_eq)`` with ``K = R^-1 B^T S``.
+
+    S solves the continuous algebraic Riccati equation of the linearization
+    ``(A, B) = system.linearize(q_eq, 0, tau_eq)`` (scipy's CARE solver).
+    The angular entries of ``q - q_eq`` are wrapped to [-pi, pi), so the
+    controller balances every copy of the equilibrium modulo 2 pi.
+
+    Parameters
+    ----------
+    system
+        The system.
+    goal
+        The equilibrium configuration (default: the upright one). It must be
+        an equilibrium of the underactuated system: the passive gravity
+        torque phi1(goal) must vanish.
+    Q, R
+        State and input weights. Defaults are dimensionless in the system's
+        own scales, so they suit a small and a large robot alike:
+        ``Q = diag(10 I, I / w0^2)``, ``R = I / (M g L)^2``.
+    """
+
+    mode = "balance"
+
+    def __init__(self, system: System, goal=None, Q=None, R=None, torque_limit=None) -> None:
+        super().__init__(system, torque_limit)
+        n, m = system.n, system.n_active
+        goal = system.upright_configuration() if goal is None else system.check_state(goal)[0]
+        self.goal = goal
+        d = system.dynamics(goal, np.zeros(n))
+        scale = max(1.0, float(np.max(np.abs(d.phi))))
+        if np.max(np.abs(d.phi1)) > 1e-8 * scale:
+            raise InputError(
+                f"{system.source}: goal q = {goal.tolist()} is not an equilibrium: the passive "
+                f"gravity torque phi1 = {d.phi1.tolist()} is not zero, and no active torque "
+                "can hold it"
+            )
+        self.tau_eq = d.phi2.copy()
+        w0, tau_s = natural_frequency(system), torque_scale(system)
+        Q = np.diag(np.r_[np.full(n, 10.0), np.full(n, 1.0 / w0**2)]) if Q is None else _matrix(Q, "Q")
+        R = np.eye(m) / tau_s**2 if R is None else np.atleast_2d(_matrix(R, "R"))
+        if Q.shape != (2 * n, 2 * n) or R.shape != (m, m):
+            raise InputError(f"Q must be {2*n}x{2*n} and R {m}x{m}, got {Q.shape} and {R.shape}")
+        _check_weight(Q, "Q", definite=False)
+        _check_weight(R, "R", definite=True)
+        self.Q, self.R = Q, R
+        self.A, self.B = system.linearize(goal, np.zeros(n), self.tau_eq)
+        try:
+            self.S = solve_continuous_are(self.A, self.B, Q, R)
+        except (LinAlgError, ValueError) as err:
+            raise InputError(
+                f"{system.source}: no LQR at q = {goal.tolist()}: the Riccati equation has no "
+                f"stabilizing solution ({err}); is the linearization stabilizable?"
+            ) from None
+        self.K = np.linalg.solve(R, self.B.T @ self.S)
+        self._law = LQRLaw(goal, self.tau_eq, self.K, self.S, angle_flags(system, np.arange(n)))
+
+    def cost_to_go(self, q, v) -> float | np.ndarray:
+        """(x - x_eq)^T S (x - x_eq), the LQR value function (angles wrapped),
+        for one state or a stack (one cost per state).
+
+        Parameters
+        ----------
+        q, v
+            One state (n,) or stacked states (N, n).
+
+        Returns
+        -------
+        float or numpy.ndarray
+            The cost, or one per state.
+        """
+        return self.value(*checked_states(self.system, q, v))
+
+    def value(self, q: np.ndarray, v: np.ndarray) -> float | np.ndarray:
+        """:meth:`cost_to_go` of checked float states, unchecked (the Supervisor's hot path)."""
+        return self._law.cost(q, v)
+
+    def closed_loop_eigenvalues(self) -> np.ndarray:
+        """Eigenvalues of A - B K (all in the open left half plane)."""
+        return np.linalg.eigvals(self.A - self.B @ self.K)
+
+    def compute(self, t, q, v):
+        return self.law(t, q, v)
+
+    def batch_torques(self, t, Q, V, dynamics, balancing):
+        return self.saturate(self.law(t, Q, V))
+
+    def law(self, t, q, v):
+        """tau_eq - K (x - x_eq) for one checked state or a stack (needs no dynamics terms)."""
+        return self._law.torque(q, v)
+
+    def __repr__(self) -> str:
+        return f"LQR(goal={np.round(self.goal, 6).tolist()}{self._limit_repr()})"
+
+
+def _matrix(value, label: str) -> np.ndarray:
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{label} must be a matrix of numbers, got {value!r}") from None
+
+
+def _check_weight(W: np.ndarray, label: str, definite: bool) -> None:
+    """LQR weights must be symmetric, Q positive semidefinite, R definite:
+    otherwise S can be indefinite and x^T S x no longer measures distance."""
+    if not (np.all(np.isfinite(W)) and np.allclose(W, W.T)):
+        raise InputError(f"{label} must be finite and symmetric, got {W.tolist()}")
+    smallest = np.linalg.eigvalsh(W).min()
+    if smallest < (1e-300 if definite else -1e-12 * max(1.0, np.abs(W).max())):
+        kind = "positive definite" if definite else "positive semidefinite"
+        raise InputError(f"{label} must be {kind}, but has eigenvalue {smallest:.3g}")

@@ -1,0 +1,130 @@
+"""Non-collocated partial feedback linearization, eqs. (31)-(38) and (56)."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from .._checks import finite_vector, nonnegative_number
+from .._kernels.noncollocated import NonCollocatedLaw
+from ..exceptions import CouplingError, InputError, UnderactWarning
+from ..model.coupling import require_coupling
+from ..model.system import System
+from .base import ModelBasedController, angle_flags, as_gain, stacked
+from .outer_loop import OuterLoop, check_reference
+from .references import Reference
+
+__all__ = ["NonCollocatedPFL"]
+
+
+class NonCollocatedPFL(ModelBasedController):
+    """Linearize the passive joints through the pseudo-inverse of M12.
+
+    With strong inertial coupling (30), ``v2 = -M12^+ (M11 v1 + h1 + phi1)``
+    (eq. 32, ``M12^+ = M12^T (M12 M12^T)^-1``, eq. 31) makes the passive
+    accelerations equal ``v1`` (eq. 33); the torque is then eq. (35),
+    ``tau = M21tilde v1 + h2tilde + phi2tilde``, computed here as
+    ``M21 v1 + M22 v2 + h2 + phi2`` (equal, since M12 M12^+ = I).
+
+    When m > l the minimum-norm v2 leaves the (m - l)-dimensional null space
+    of M12 free; ``posture`` adds ``(I - M12^+ M12) w`` with
+    ``w = posture_kp (posture - q2) - posture_kd q2dot``, which holds the
+    active joints near a posture without disturbing q1dd = v1.
+
+    Near-singular M12 at run time: when sigma_min(M12) falls below
+    ``singular_tol``, the pseudo-inverse is damped,
+    ``M12^T (M12 M12^T + singular_tol^2 I)^-1``, so the torque stays bounded
+    (q1dd then only approximates v1); ``singular_count`` counts such calls
+    and a :class:`UnderactWarning` is issued once. With
+    ``on_singular="raise"`` a :class:`CouplingError` is raised instead.
+
+    Parameters
+    ----------
+    system
+        The system; must have l <= m and pass :func:`inertial_coupling`
+        (skip the check with ``check_coupling=False``).
+    reference
+        Desired passive positions (default: the upright configuration's).
+    kp, kd
+        Outer-loop gains, one per passive joint.
+    outer_loop
+        ``"tracking"`` (38), ``"realizable"`` (56) or ``"auto"``.
+    """
+
+    mode = "swing-up"
+
+    def __init__(self, system: System, reference: Reference | None = None, kp=50.0, kd=10.0,
+                 outer_loop: str = "auto", posture=None, posture_kp=10.0, posture_kd=5.0,
+                 singular_tol: float | None = None, on_singular: str = "damp",
+                 torque_limit=None, check_coupling: bool = True) -> None:
+        super().__init__(system, torque_limit)
+        l, m = system.n_passive, system.n_active
+        if l > m:
+            raise CouplingError(
+                f"{system.source}: non-collocated PFL needs l <= m (strong inertial coupling, "
+                f"eq. 30), but l = {l} passive joints {list(system.passive_joints)} exceed "
+                f"m = {m} active joints {list(system.active_joints)}"
+            )
+        self.coupling = require_coupling(system) if check_coupling else None
+        if on_singular not in ("damp", "raise"):
+            raise InputError(f"on_singular must be 'damp' or 'raise', got {on_singular!r}")
+        self.on_singular = on_singular
+        if singular_tol is None:
+            singular_tol = 0.1 * self.coupling.min_singular_value if self.coupling else 1e-6
+        self.singular_tol = nonnegative_number(singular_tol, "singular_tol")
+        # the upright search costs a few optimizer runs: only without a reference
+        default = system.upright_configuration()[system.passive_index] if reference is None else None
+        self.reference = check_reference(reference, l, default, "passive")
+        outer = OuterLoop(system, "passive", self.reference, kp, kd, outer_loop)
+        self.outer_loop, self.kp, self.kd = outer.loop, outer.kp, outer.kd
+        if posture is not None:
+            posture = finite_vector(posture, m, f"posture (active joints {list(system.active_joints)})")
+        self.posture = posture
+        self.posture_kp = as_gain(posture_kp, m, "posture_kp")
+        self.posture_kd = as_gain(posture_kd, m, "posture_kd")
+        self._tol2 = self.singular_tol ** 2
+        self._law = NonCollocatedLaw(system.passive_index, system.active_index, outer.kp, outer.kd, outer.wrap,
+                                     outer.tracking, self._tol2, posture, self.posture_kp, self.posture_kd,
+                                     angle_flags(system, system.active_index))
+        self.singular_count = 0
+
+    @property
+    def last_v1(self) -> np.ndarray:
+        """The commanded passive accelerations v1 of the last call ((N, l) after a batched call)."""
+        return self._law.last_commanded()
+
+    def _near_singular(self, t: float, q: np.ndarray, smallest: float, count: int) -> None:
+        if self.on_singular == "raise":
+            raise CouplingError(
+                f"{self.system.source}: M12 is near-singular at t = {t:.4f}, q = {q.tolist()} "
+                f"(sigma_min = {np.sqrt(max(smallest, 0.0)):.3g} < {self.singular_tol:.3g})"
+            )
+        if self.singular_count == 0:
+            warnings.warn(
+                f"M12 near-singular at t = {t:.4f}, q = {q.tolist()}: using a damped "
+                "pseudo-inverse (q1dd only approximates v1)", UnderactWarning, stacklevel=6)
+        self.singular_count += count
+
+    def law(self, t, q, v, M, bias):
+        ref_q, ref_v, ref_a = self.reference.evaluate(t, q, v, M)
+        if q.ndim == 1:
+            tau, smallest = self._law.torque(q, v, M, bias, ref_q, ref_v, ref_a)
+            if smallest < self._tol2:
+                self._near_singular(t, q, smallest, 1)
+            return tau
+        tau, smallest = self._law.torques(q, v, M, bias, *stacked(len(q), ref_q, ref_v, ref_a))
+        singular = smallest < self._tol2
+        if np.any(singular):
+            self._near_singular(t, q[np.flatnonzero(singular)[0]], float(np.min(smallest)),
+                                int(np.count_nonzero(singular)))
+        return tau
+
+    def reset(self) -> None:
+        super().reset()
+        self.singular_count = 0
+        self.reference.reset()
+
+    def __repr__(self) -> str:
+        return (f"NonCollocatedPFL({self.reference!r}, kp={self.kp.tolist()}, kd={self.kd.tolist()}, "
+                f"outer_loop={self.outer_loop!r}{self._limit_repr()})")

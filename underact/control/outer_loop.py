@@ -1,0 +1,73 @@
+"""The outer loop of a PFL controller: the commanded acceleration of the
+linearized output from its reference, eqs. (15)/(38) and (55)/(56)."""
+
+from __future__ import annotations
+
+from ..exceptions import InputError
+from ..model.system import System
+from .base import angle_flags, as_gain
+from .references import ConstantReference, Reference
+
+__all__ = ["OuterLoop", "check_reference", "check_outer_loop"]
+
+OUTER_LOOPS = ("tracking", "realizable")
+
+
+def check_outer_loop(name: str, reference: Reference) -> str:
+    """Resolve ``"auto"`` and refuse tracking a reference with no derivatives."""
+    if name == "auto":
+        return "tracking" if reference.has_derivatives else "realizable"
+    if name not in OUTER_LOOPS:
+        raise InputError(f"outer_loop must be 'auto', 'tracking' or 'realizable', got {name!r}")
+    if name == "tracking" and not reference.has_derivatives:
+        raise InputError(
+            f"outer_loop='tracking' needs the reference's derivatives, which {reference!r} "
+            "does not have (it is a feedback function of the state); use 'realizable'"
+        )
+    return name
+
+
+def check_reference(reference: Reference | None, size: int, default, what: str) -> Reference:
+    """The reference, or a set point at ``default``; its size must be ``size``."""
+    if reference is None:
+        return ConstantReference(default)
+    if not isinstance(reference, Reference):
+        raise InputError(f"reference must be an underact Reference, got {type(reference).__name__}")
+    if reference.size != size:
+        raise InputError(
+            f"reference {reference!r} has {reference.size} outputs, but the {what} "
+            f"joints number {size}"
+        )
+    return reference
+
+
+class OuterLoop:
+    """Commanded acceleration of the output joints (``"active"`` for the
+    collocated law, ``"passive"`` for the non-collocated one).
+
+    ``tracking``, eqs. (15)/(38): ``qdd_d + kd (qd_d - qd) + kp (q_d - q)``;
+    ``realizable``, eqs. (55)/(56): ``kp (q_d - q) - kd qd``, with angle
+    errors wrapped to [-pi, pi). Which law, which joints and which of them
+    are angles are fixed here, once.
+
+    Parameters
+    ----------
+    system
+        The system.
+    output
+        ``"active"`` or ``"passive"``: the joints the loop commands.
+    reference
+        Their reference.
+    kp, kd
+        Gains (1/s^2, 1/s), scalars or one per output joint.
+    loop
+        ``"tracking"``, ``"realizable"`` or ``"auto"``.
+    """
+
+    def __init__(self, system: System, output: str, reference: Reference, kp, kd, loop: str) -> None:
+        index = system.active_index if output == "active" else system.passive_index
+        self.loop = check_outer_loop(loop, reference)
+        self.kp = as_gain(kp, index.size, "kp")
+        self.kd = as_gain(kd, index.size, "kd")
+        self.wrap = angle_flags(system, index)
+        self.tracking = self.loop == "tracking"

@@ -1,0 +1,115 @@
+"""What a reference of the outer loops is, and the two plain ones.
+
+A reference returns, for the output joints of its controller (the active
+joints for :class:`~underact.CollocatedPFL`, the passive ones for
+:class:`~underact.NonCollocatedPFL`), the desired position, velocity and
+acceleration at ``(t, q, v)``. References that are feedback functions of the
+state, such as the arctan law (53), have no known derivatives
+(``has_derivatives = False``): they are used with the realizable outer
+loops (55)/(56), which need positions only.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+
+import numpy as np
+
+from ..._checks import finite_vector
+from ...exceptions import InputError
+
+__all__ = ["Reference", "ConstantReference", "TimeReference", "rows_of"]
+
+
+class Reference(ABC):
+    """Desired output ``(position, velocity, acceleration)`` at ``(t, q, v)``."""
+
+    #: Length of the output the reference is for.
+    size: int
+    #: Whether velocity and acceleration are the true derivatives (needed by
+    #: the tracking outer loops (15) and (38)).
+    has_derivatives: bool = True
+
+    @abstractmethod
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The desired position, velocity and acceleration of the output."""
+
+    def evaluate(self, t: float, q: np.ndarray, v: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The same as the call, given the mass matrix at ``q`` that the
+        controller has already computed (one (n, n) or a stack (N, n, n)).
+
+        The controllers' compiled laws read ``size`` entries without bounds
+        checks, so this default checks what the call returns: three float
+        arrays of ``size`` entries (or one row per state of a stack), else
+        :class:`InputError`. underact's references of the state (constant,
+        arctan, energy shaping, homoclinic) override it, skipping the check
+        and, where they need M, reusing the controller's.
+        """
+        output = self(t, q, v)
+        try:
+            parts = tuple(np.asarray(value, dtype=float) for value in output)
+        except (TypeError, ValueError):
+            parts = ()
+        if len(parts) != 3:
+            raise InputError(f"reference {self!r} must return (position, velocity, acceleration) as "
+                             f"numbers, got {output!r}")
+        shapes = ((self.size,), q.shape[:-1] + (self.size,))
+        for label, part in zip(("position", "velocity", "acceleration"), parts):
+            if part.shape not in shapes:
+                raise InputError(f"reference {self!r} returned a {label} of shape {part.shape} at t = {t:g}, "
+                                 f"expected {' or '.join(map(str, dict.fromkeys(shapes)))}")
+        return parts
+
+    def reset(self) -> None:
+        """Forget internal state (none by default)."""
+
+
+class ConstantReference(Reference):
+    """A set point: the position is constant, velocity and acceleration zero.
+
+    With a constant reference, (15) reduces to (55) and (38) to (56).
+    """
+
+    def __init__(self, position) -> None:
+        self.position = finite_vector(position, None, "ConstantReference's position")
+        self.size = self.position.size
+        self._zeros = np.zeros(self.size)
+
+    def __call__(self, t, q, v):
+        return self.position, self._zeros, self._zeros
+
+    def evaluate(self, t, q, v, M):  # the controller's entry, one frame
+        return self.position, self._zeros, self._zeros
+
+    def __repr__(self) -> str:
+        return f"ConstantReference({self.position.tolist()})"
+
+
+class TimeReference(Reference):
+    """A trajectory of time: ``function(t) -> (position, velocity, acceleration)``."""
+
+    def __init__(self, function: Callable[[float], tuple], size: int) -> None:
+        self.function = function
+        self.size = size
+
+    def __call__(self, t, q, v):
+        output = self.function(t)
+        try:
+            position, velocity, acceleration = (np.atleast_1d(np.asarray(x, dtype=float)) for x in output)
+        except (TypeError, ValueError):
+            raise InputError(f"TimeReference's function {self.function!r} must return (position, velocity, "
+                             f"acceleration) at t = {t:g}, got {output!r}") from None
+        return position, velocity, acceleration
+
+    def __repr__(self) -> str:
+        return f"TimeReference({self.function!r}, size={self.size})"
+
+
+def rows_of(function, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``function(q, v)`` for one state (n,), or row by row for a stack (N, n)."""
+    if q.ndim == 1:
+        return function(q, v)
+    return np.array([function(qi, vi) for qi, vi in zip(q, v)])
+
+

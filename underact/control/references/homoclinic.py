@@ -1,0 +1,173 @@
+"""The passive-joint set point that steers the zero dynamics onto the goal's
+homoclinic orbit (non-collocated swing-up)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ..._checks import finite_number
+from ...exceptions import InputError
+from ...model.scales import natural_frequency
+from ...model.system import System, check_system
+from ..base import checked_states
+from .base import Reference, rows_of
+
+__all__ = ["HomoclinicReference"]
+
+
+class HomoclinicReference(Reference):
+    """A passive-joint set point that steers the zero dynamics (50) onto the
+    homoclinic orbit of the goal (non-collocated swing-up).
+
+    With the passive joint held at its goal value q1*, the active joint moves
+    by the zero dynamics (50); for the Acrobot that is eq. (57), with a saddle
+    at the goal (q2 = 0) and a center at q2 = pi. Only the saddle's homoclinic
+    orbit leads to the goal, so holding q1* with (56) alone (section 3.3)
+    balances only for lucky gains: the rise of link 1 leaves the zero
+    dynamics at an arbitrary energy, and q2 then spins, or swings around the
+    center, for good. This reference moves the set point to correct that
+    energy:
+
+    ``q1d = q1* + s * 2 alpha / pi * atan(gain * e * (u / w0 + nudge))``
+
+    * (50) reads ``a(q2) q2dd + b(q2) q2dot^2 + c(q2) = 0`` (``a = M12``,
+      ``b`` from h1, ``c = phi1``, all at q1 = q1*) and conserves
+      ``H = 1/2 mu (p1 / a)^2 + W(q2)`` with ``mu = exp(int 2 b / a)`` and
+      ``W = int mu c / a`` (for the Acrobot ``mu = a^2``: ``H = 1/2 p1^2 + W``
+      with ``p1 = M11 q1dot + M12 q2dot`` the passive momentum). ``e`` is
+      ``(H* - H) / (H* - min W)``, 0 on the homoclinic orbit (``H* = W`` at
+      the goal).
+    * ``u = p1 / M11`` is the passive locked velocity, as in
+      :class:`EnergyShapingReference`. Off the set point, gravity changes H
+      at ``-p1 (dphi1/dq1) (q1 - q1*) - c M11 q1dot`` (Acrobot), and a set
+      point moved along ``e u`` makes both terms drive H towards H* when
+      ``s = sign(-dphi1/dq1)`` at the goal (+1 at an inverted one).
+    * ``nudge``, as in :class:`EnergyShapingReference`, moves the law off a
+      rest where the passive joint already sits at q1* (the Pendubot hanging
+      straight, whose elbow is at its goal). That is not enough to swing the
+      Pendubot up: it stalls near hanging, which is why
+      :func:`underact.swing_up` refuses the non-collocated method when the
+      passive joint is not at the base. From the Acrobot's hanging rest the
+      rise of link 1 alone sets the zero dynamics going.
+
+    Parameters
+    ----------
+    system
+        The system: one passive and one active joint (only then is (50) one
+        second-order equation with a conserved H).
+    alpha
+        Largest offset of the set point from q1* (rad).
+    goal
+        The goal configuration (a saddle of the zero dynamics).
+    gain
+        Dimensionless gain on ``e u / w0``, with ``w0 = sqrt(g / L)``.
+    nudge
+        Constant added to the drive ``u / w0``.
+    samples
+        Grid points over one turn of q2 for ``a``, ``mu`` and ``W``.
+
+    Notes
+    -----
+    A feedback function of the state with no known derivatives: use it with
+    the realizable outer loop (56).
+    """
+
+    has_derivatives = False
+
+    def __init__(self, system: System, alpha: float, goal: np.ndarray, gain: float = 3.0,
+                 nudge: float = 0.05, samples: int = 721) -> None:
+        check_system(system)
+        if system.n_passive != 1 or system.n_active != 1 or not system.is_angle[system.active_index[0]]:
+            raise InputError(
+                f"{system.source}: HomoclinicReference needs one passive joint and one active "
+                f"angle (got {system.n_passive} passive, {system.n_active} active): only then are "
+                "the zero dynamics (50) one equation on a circle with a conserved energy"
+            )
+        self.system = system
+        self.alpha = finite_number(alpha, "alpha")
+        self.gain = finite_number(gain, "gain")
+        self.nudge = finite_number(nudge, "nudge")
+        goal, _ = system.check_state(goal)
+        self.goal = goal
+        self.w0 = natural_frequency(system)
+        self._grid, self._a, self._mu, self._W = self._tables(samples)
+        self.depth = -float(self._W.min())  # H* = W(q2*) = 0
+        if not self.depth > 0:
+            raise InputError(f"{system.source}: the goal is not a saddle of the zero dynamics (50): "
+                             "H has no lower level to steer from")
+        self.sign = self._inversion_sign()
+        self.size = 1
+        self._zeros = np.zeros(1)
+        self._scaled_alpha = 2.0 / np.pi * self.alpha
+
+    def _tables(self, samples: int) -> tuple[np.ndarray, ...]:
+        """a, mu and W of (50) on a grid of q2 over one turn centred on the goal."""
+        from scipy.integrate import cumulative_trapezoid
+
+        system, blocks = self.system, self.system.blocks
+        centre = float(self.goal[system.active_index][0])
+        grid = np.linspace(centre - np.pi, centre + np.pi, samples)
+        a, b, c = np.empty(samples), np.empty(samples), np.empty(samples)
+        q, unit, zero = self.goal.copy(), np.zeros(system.n), np.zeros(system.n)
+        unit[system.active_index] = 1.0
+        for k, x in enumerate(grid):
+            q[system.active_index] = x
+            qp = system.to_pinocchio(q).copy()
+            gravity = pin.computeGeneralizedGravity(system.model, system.data, qp)
+            a[k] = pin.crba(system.model, system.data, qp)[blocks.M12][0, 0]
+            b[k] = (pin.rnea(system.model, system.data, qp, unit, zero) - gravity)[blocks.q1][0]
+            c[k] = gravity[blocks.q1][0]
+        middle = samples // 2
+        log_mu = cumulative_trapezoid(2.0 * b / a, grid, initial=0.0)
+        mu = np.exp(log_mu - log_mu[middle])
+        W = cumulative_trapezoid(mu * c / a, grid, initial=0.0)
+        return grid, a, mu, W - W[middle]
+
+    def _inversion_sign(self) -> float:
+        """sign(-dphi1/dq1) at the goal: +1 when gravity tips the passive joint away."""
+        system, blocks = self.system, self.system.blocks
+        step = np.zeros(system.n)
+        step[system.passive_index] = 1e-6
+        up, down = (pin.computeGeneralizedGravity(system.model, system.data,
+                                                  system.to_pinocchio(self.goal + d))[blocks.q1][0]
+                    for d in (step, -step))
+        return 1.0 if up < down else -1.0
+
+    def zero_dynamics_energy(self, q: np.ndarray, v: np.ndarray) -> float | np.ndarray:
+        """H of (50) at (q, v), 0 on the goal's homoclinic orbit."""
+        return rows_of(lambda qi, vi: np.float64(self._energy_and_velocity(qi, vi)[0]), q, v)
+
+    def _energy_and_velocity(self, q: np.ndarray, v: np.ndarray,
+                             M: np.ndarray | None = None) -> tuple[float, float]:
+        """H and the locked velocity u at one state (q2 wrapped onto the grid);
+        M, the mass matrix at q, is computed when not given."""
+        system, blocks = self.system, self.system.blocks
+        if M is None:
+            M = pin.crba(system.model, system.data, system.to_pinocchio(q))
+        momentum = float(M[blocks.M11][0] @ v[blocks.q1] + M[blocks.M12][0] @ v[blocks.q2])
+        grid = self._grid
+        x = grid[0] + np.remainder(q[system.active_index][0] - grid[0], 2.0 * np.pi)
+        a, mu, W = (np.interp(x, grid, table) for table in (self._a, self._mu, self._W))
+        return 0.5 * mu * (momentum / a) ** 2 + W, momentum / M[blocks.M11][0, 0]
+
+    def _position(self, q: np.ndarray, v: np.ndarray, M: np.ndarray | None) -> np.ndarray:
+        """q1d at one state."""
+        energy, u = self._energy_and_velocity(q, v, M)
+        deficit = -energy / self.depth
+        drive = u / self.w0 + self.nudge
+        offset = self.sign * self._scaled_alpha * np.arctan(self.gain * deficit * drive)
+        return self.goal[self.system.passive_index] + offset
+
+    def __call__(self, t, q, v):
+        return self.evaluate(t, *checked_states(self.system, q, v), None)
+
+    def evaluate(self, t, q, v, M):
+        # the controller's M: no second CRBA per control step
+        if q.ndim == 1:
+            return self._position(q, v, M), self._zeros, self._zeros
+        rows = zip(q, v, [None] * len(q) if M is None else M)
+        return np.array([self._position(*row) for row in rows]), self._zeros, self._zeros
+
+    def __repr__(self) -> str:
+        return f"HomoclinicReference(alpha={self.alpha:g}, gain={self.gain:g}, nudge={self.nudge:g})"

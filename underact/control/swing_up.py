@@ -1,0 +1,195 @@
+"""The swing-up recipe: ready swing-up and balance controllers with
+scale-aware defaults."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._checks import finite_number
+from ..exceptions import InputError, TorqueLimitError
+from ..model.scales import natural_frequency, torque_scale
+from ..model.system import System, check_system
+from .base import as_torque_limit
+from .collocated import CollocatedPFL
+from .lqr import LQR
+from .noncollocated import NonCollocatedPFL
+from .references import EnergyShapingReference, HomoclinicReference
+from .supervisor import Supervisor
+
+__all__ = ["swing_up", "METHODS"]
+
+METHODS = ("collocated", "noncollocated")
+
+# Default gains, in the system's own scales (w0 = sqrt(g / L), M g L), so one
+# set serves the paper's 1 m Acrobot and Pendubot and a 20 cm, 0.5 kg one.
+# Chosen from sweeps of all three from hanging rest (exact, and 0.05-0.1 rad
+# off): each default sits inside a region that swings up and balances in
+# 6-13 s (collocated) or 1-7 s (non-collocated); see tests/test_swingup.py.
+
+#: Collocated stroke amplitude (rad): each stroke at the end of a swing
+#: gains energy in proportion to it. Below ~1.1 the paper's Acrobot needs
+#: more than 13 s; at 1.5 the Pendubot's link 1 tips so far off the vertical
+#: that its last strokes overshoot the goal energy.
+COLLOCATED_ALPHA = 1.25
+#: Gain on the energy deficit: large enough that the strokes are full
+#: (bang-bang) until the last ~10 % of the energy, small enough that near the
+#: goal one stroke does not add more than what is missing (at 30 the
+#: Pendubot overshoots and spins over the top).
+COLLOCATED_ENERGY_GAIN = 12.0
+#: Outer loop (55) as a damped oscillator at 2.5 w0 (zeta 0.8): fast beside
+#: the swing (about w0), so a stroke is over before the swing turns back,
+#: and slow enough not to ring.
+COLLOCATED_BANDWIDTH, COLLOCATED_DAMPING = 2.5, 0.8
+#: Non-collocated: largest move of the passive set point (rad) and gain on
+#: the zero-dynamics energy deficit (HomoclinicReference).
+NONCOLLOCATED_ALPHA, NONCOLLOCATED_ENERGY_GAIN = 0.6, 3.0
+#: Outer loop (56) at w0 (zeta 0.7): link 1 rises in about one natural
+#: period, and the zero dynamics (57) keep the time to be steered.
+NONCOLLOCATED_BANDWIDTH, NONCOLLOCATED_DAMPING = 1.0, 0.7
+
+#: Torque weight of the balance LQR, in units of 1 / (M g L)^2 (LQR's own
+#: default is 1): ten times dearer torque cuts the gains 2.6x (K = -319 for
+#: -827 N m/rad on the paper's Acrobot), and the states LQR recovers from
+#: when it takes over a fast swing reach further.
+BALANCE_R = 10.0
+
+#: Balance takes over on the largest LQR level set within this many radians
+#: of the goal in every joint (see _default_threshold). LQR run from the
+#: states of the default swing-ups recovers from all of them inside this
+#: set, for the three robots above.
+REACH = 1.5
+
+#: Balance gives up, and swing-up resumes, when x^T S x exceeds this many
+#: times the entry threshold: LQR's own recoveries from the edge of the set
+#: transiently climb well past 4x (the Supervisor's default).
+EXIT_RATIO = 25.0
+
+
+def swing_up(
+    system: System,
+    method: str = "collocated",
+    torque_limit=None,
+    goal=None,
+    **gains,
+) -> Supervisor:
+    """A swing-up controller that hands over to LQR balance at ``goal``.
+
+    ``collocated``: :class:`CollocatedPFL` (11) with the realizable outer
+    loop (55) on an :class:`EnergyShapingReference` (the arctan law (53),
+    gated by the missing energy). ``noncollocated``:
+    :class:`NonCollocatedPFL` (35) with the realizable outer loop (56) on a
+    :class:`HomoclinicReference` (the goal, moved to put the zero dynamics
+    (57) on the homoclinic orbit of their saddle). Either runs inside a
+    :class:`Supervisor` that switches to :class:`LQR` when ``x^T S x`` falls
+    below its threshold.
+
+    Gains are expressed in the system's natural frequency ``w0 = sqrt(g/L)``
+    and torque scale ``M g L``, so the defaults fit a 20 cm robot and a 1 m
+    one alike (the module constants say why each value). Override any of
+    ``alpha``, ``kp``, ``kd``, ``energy_gain``, ``nudge``, ``threshold``,
+    ``exit_threshold``, ``Q``, ``R``.
+
+    Parameters
+    ----------
+    system
+        The system (starting from hanging rest is the intended use).
+    method
+        ``"collocated"`` or ``"noncollocated"``.
+    torque_limit
+        Saturation per active joint, respected by both phases (a limit
+        slows the pumping and shrinks the region LQR recovers from: if the
+        hand-over fails, balance gives up past ``exit_threshold`` and the
+        swing-up tries again).
+    goal
+        Balance configuration (default: ``system.upright_configuration()``).
+
+    Raises
+    ------
+    TorqueLimitError
+        When the limit is below the torque needed to hold the goal.
+
+    Examples
+    --------
+    >>> import underact as ua
+    >>> acrobot = ua.load(ua.models.path("acrobot"), gravity=9.8)
+    >>> ctrl = ua.swing_up(acrobot)
+    >>> traj = ua.simulate(acrobot, ctrl, acrobot.hanging_configuration(), [0.0, 0.0], duration=20.0)
+    """
+    check_system(system)
+    if method not in METHODS:
+        raise InputError(f"method must be one of {METHODS}, got {method!r}")
+    limit = as_torque_limit(torque_limit, system)
+    known = {"alpha", "kp", "kd", "energy_gain", "nudge", "threshold", "exit_threshold", "Q", "R"}
+    unknown = set(gains) - known
+    if unknown:
+        raise InputError(f"unknown swing-up gains {sorted(unknown)}; known: {sorted(known)}")
+    for name in ("energy_gain", "nudge"):  # named here: the references call them gain and nudge
+        if name in gains:
+            finite_number(gains[name], name)
+    R = gains.get("R", BALANCE_R * np.eye(system.n_active) / torque_scale(system) ** 2)
+    balance = LQR(system, goal=goal, Q=gains.get("Q"), R=R, torque_limit=limit)
+    if limit is not None and np.any(np.abs(balance.tau_eq) > limit):
+        raise TorqueLimitError(
+            f"{system.source}: holding the goal needs |tau| = {np.abs(balance.tau_eq).tolist()} "
+            f"N m, above the limit {limit.tolist()}; no swing-up can balance there"
+        )
+    w0 = natural_frequency(system)
+    if method == "collocated":
+        swing = _collocated(system, balance.goal, w0, limit, gains)
+    else:
+        swing = _noncollocated(system, balance.goal, w0, limit, gains)
+    threshold = gains.get("threshold", _default_threshold(balance, REACH))
+    exit_threshold = gains.get("exit_threshold", EXIT_RATIO * threshold)
+    return Supervisor(swing, balance, threshold=threshold, exit_threshold=exit_threshold)
+
+
+def _collocated(system, goal, w0, limit, gains) -> CollocatedPFL:
+    reference = EnergyShapingReference(
+        system, alpha=gains.get("alpha", COLLOCATED_ALPHA), goal=goal,
+        gain=gains.get("energy_gain", COLLOCATED_ENERGY_GAIN), nudge=gains.get("nudge", 0.05))
+    bandwidth = COLLOCATED_BANDWIDTH * w0
+    kp = gains.get("kp", bandwidth**2)
+    kd = gains.get("kd", 2 * COLLOCATED_DAMPING * bandwidth)
+    return CollocatedPFL(system, reference, kp=kp, kd=kd, outer_loop="realizable", torque_limit=limit)
+
+
+def _noncollocated(system, goal, w0, limit, gains) -> NonCollocatedPFL:
+    _require_passive_base(system)
+    reference = HomoclinicReference(system, alpha=gains.get("alpha", NONCOLLOCATED_ALPHA), goal=goal,
+                                    gain=gains.get("energy_gain", NONCOLLOCATED_ENERGY_GAIN),
+                                    nudge=gains.get("nudge", 0.05))
+    bandwidth = NONCOLLOCATED_BANDWIDTH * w0
+    kp = gains.get("kp", bandwidth**2)
+    kd = gains.get("kd", 2 * NONCOLLOCATED_DAMPING * bandwidth)
+    return NonCollocatedPFL(system, reference, kp=kp, kd=kd, outer_loop="realizable",
+                            torque_limit=limit)
+
+
+def _require_passive_base(system: System) -> None:
+    """The non-collocated recipe drives the passive base joint up, as in the
+    paper's Section 3.3, and lets the zero dynamics (57) swing the rest. With
+    a passive joint higher up the chain (the Pendubot's elbow) the passive
+    set point is already met at hanging rest, and the law stalls there."""
+    model = system.model
+    joint_ids = [model.getJointId(name) for name in system.passive_joints]
+    if any(model.parents[j] != 0 for j in joint_ids):
+        raise InputError(
+            f"{system.source}: the non-collocated swing-up recipe needs the passive joint at the base "
+            f"(Acrobot-like); {list(system.passive_joints)} is not, and from hanging rest its set "
+            "point is already met, so the law would stall. Use method='collocated'."
+        )
+
+
+def _default_threshold(balance: LQR, reach: float) -> float:
+    """The largest level set x^T S x < c on which every joint stays within
+    ``reach`` rad of the goal: c = reach^2 / max_i (S^-1)_ii over the joints.
+
+    A level set of the LQR cost is an ellipsoid, long along the directions
+    the linearization calls cheap (its stable manifold), so a threshold set
+    by a probe state can admit states a radian and more off the goal in
+    another direction, where the linearization is wrong and LQR throws the
+    robot about. Bounding the joints instead keeps the hand-over local.
+    """
+    n = balance.system.n
+    spread = np.diag(np.linalg.inv(balance.S))[:n]
+    return float(reach**2 / np.max(spread))

@@ -1,0 +1,77 @@
+"""Ready robots: the URDFs bundled with underact, and n-link chains built in code.
+
+The bundled files sit in the repository's ``urdf/`` folder and install as
+package data, so :func:`path` finds them from any install, editable or not::
+
+    >>> import underact as ua
+    >>> ua.models.names()
+    ('acrobot', 'gymnast', 'pendubot')
+    >>> acrobot = ua.load(ua.models.path("acrobot"), gravity=9.8)
+"""
+
+from __future__ import annotations
+
+import os
+from importlib import resources
+from pathlib import Path
+
+from ..exceptions import ModelError
+from .chains import acrobot, gymnast, gymnast_parameters, planar_chain, planar_chain_urdf
+
+__all__ = ["names", "path", "resolve", "planar_chain", "planar_chain_urdf", "acrobot", "gymnast",
+           "gymnast_parameters"]
+
+_PACKAGE = "underact.model.bundled"
+
+
+def _folder() -> Path:
+    return Path(str(resources.files(_PACKAGE)))
+
+
+def names() -> tuple[str, ...]:
+    """The bundled models' names, sorted."""
+    return tuple(sorted(p.stem for p in _folder().glob("*.urdf")))
+
+
+def path(name: str) -> Path:
+    """The file of the bundled model ``name`` (see :func:`names`).
+
+    Parameters
+    ----------
+    name
+        A bundled model's name, e.g. ``"acrobot"``.
+
+    Returns
+    -------
+    pathlib.Path
+        Its URDF file.
+
+    Raises
+    ------
+    ModelError
+        No bundled model has that name; the message lists them.
+    """
+    file = _folder() / f"{name}.urdf" if isinstance(name, str) else None
+    if file is None or not file.is_file():
+        raise ModelError(f"no bundled model {name!r}; bundled: {', '.join(names())}")
+    return file
+
+
+def resolve(name_or_path: str | os.PathLike) -> Path:
+    """A URDF file from what a user typed: an existing file as it is, else a
+    bundled model's name (``underact swingup acrobot``).
+
+    Parameters
+    ----------
+    name_or_path
+        A path to a URDF, or a bundled model's name.
+
+    Returns
+    -------
+    pathlib.Path
+        The file (which :func:`underact.load` checks).
+    """
+    given = Path(name_or_path)
+    if given.exists() or given.suffix or not isinstance(name_or_path, str) or name_or_path not in names():
+        return given
+    return path(name_or_path)

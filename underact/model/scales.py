@@ -1,0 +1,41 @@
+"""Characteristic scales of a system, so default gains follow its size.
+
+A 20 cm, 0.5 kg acrobot and the paper's 1 m, 1 kg one differ in time scale
+sqrt(L/g) and torque scale m g L; gains expressed in these units work for
+both without retuning.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from .system import System
+
+__all__ = ["characteristic_length", "natural_frequency", "torque_scale"]
+
+
+def characteristic_length(system: System) -> float:
+    """Height of the centre of mass above the base at the upright
+    configuration minus at the hanging one, halved (m): the COM radius."""
+    up = system.upright_configuration()
+    down = system.hanging_configuration()
+    model, data = system.model, system.data
+    top = pin.centerOfMass(model, data, system.to_pinocchio(up))[2]
+    bottom = pin.centerOfMass(model, data, system.to_pinocchio(down))[2]
+    length = 0.5 * abs(top - bottom)
+    return length if length > 1e-9 else 1.0
+
+
+def natural_frequency(system: System) -> float:
+    """w0 = sqrt(g / L) in rad/s (1 when gravity is zero)."""
+    if system.gravity <= 0:
+        return 1.0
+    return float(np.sqrt(system.gravity / characteristic_length(system)))
+
+
+def torque_scale(system: System) -> float:
+    """M g L in N m: the gravity torque of the whole body at its COM radius."""
+    mass = sum(inertia.mass for inertia in system.model.inertias)
+    g = system.gravity if system.gravity > 0 else 1.0
+    return float(mass * g * characteristic_length(system))

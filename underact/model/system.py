@@ -1,0 +1,434 @@
+"""The underactuated system: a Pinocchio model with a passive/active partition.
+
+:func:`load` reads a URDF (see :mod:`underact.model.annotations` for how
+joints are marked active) and :meth:`System.from_pinocchio` wraps a model
+built in code. A :class:`System` exposes the partitioned dynamics of the
+paper, eqs. (1)-(3), in minimal coordinates: one angle or displacement per
+degree of freedom, in the model's joint order. Continuous joints, which
+Pinocchio stores as a (cos, sin) pair, are plain angles here
+(:mod:`underact.model.coordinates`).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .._checks import check_vector
+from ..exceptions import AnnotationError, InputError, ModelError, SimulationError
+from .annotations import declared_active_joints, resolve_partition
+from .coordinates import Coordinates, wrap_angles
+from .dynamics import Blocks, PartitionedDynamics
+from .equilibria import potential_extremum
+from .inertias import check_inertias
+from .joints import JointInfo, joint_info, joint_kinds
+from .resources import default_package_dirs
+from .urdf import build_model, read_urdf
+
+__all__ = ["System", "load", "check_system"]
+
+#: check_state's marker for "no velocity asked for" (None is refused as a velocity).
+_NO_VELOCITY = object()
+
+
+def load(
+    path: str | Path,
+    passive: Sequence[str] | None = None,
+    active: Sequence[str] | None = None,
+    package_dirs: Sequence[str | Path] | None = None,
+    gravity: float = 9.81,
+) -> System:
+    """Load a URDF as an underactuated :class:`System`.
+
+    Parameters
+    ----------
+    path
+        The URDF file.
+    passive, active
+        Override the file's annotation: the passive (or active) joint names.
+        All other movable joints get the other role.
+    package_dirs
+        Folders in which ``package://`` mesh paths are resolved (only the
+        visual model needs them); example-robot-data's folder is always
+        searched too.
+    gravity
+        Magnitude of gravity in m/s^2, along -z. A URDF cannot say it; the
+        paper uses 9.8, Pinocchio's default is 9.81.
+
+    Returns
+    -------
+    System
+        The system, with ``urdf_path`` and ``package_dirs`` set.
+
+    Raises
+    ------
+    ModelError
+        Missing or malformed file, unsupported joint type.
+    AnnotationError
+        Invalid passive/active partition (see
+        :func:`~underact.model.annotations.resolve_partition`).
+
+    Examples
+    --------
+    >>> import underact as ua
+    >>> acrobot = ua.load(ua.models.path("acrobot"), gravity=9.8)
+    >>> acrobot.passive_joints, acrobot.active_joints
+    (('shoulder',), ('elbow',))
+    """
+    if not isinstance(path, (str, os.PathLike)):
+        raise ModelError(f"the URDF path must be a str or Path, got {path!r}")
+    document = read_urdf(path)
+    folders = _folders(package_dirs)
+    system = System(build_model(document), passive=passive, active=active,
+                    declared_active=declared_active_joints(document.robot), gravity=gravity,
+                    source=str(document.path))
+    system.urdf_path = document.path
+    system.package_dirs = [*map(str, folders), *(str(p) for p in default_package_dirs() if str(p) not in folders)]
+    return system
+
+
+class System:
+    """An underactuated mechanical system, eqs. (1)-(2) of the paper.
+
+    Parameters
+    ----------
+    model
+        The Pinocchio model (copied; its gravity is set from ``gravity``).
+    passive, active
+        The passive (or active) joint names, overriding ``declared_active``.
+    declared_active
+        The joints the model's file marks active.
+    gravity
+        Magnitude of gravity in m/s^2, along -z.
+    source
+        What the model came from, for messages (a file name).
+    upright, hanging
+        The configurations of highest and lowest potential energy, when
+        already known (they are searched for otherwise, on first use).
+
+    Attributes
+    ----------
+    model : pinocchio.Model
+        The Pinocchio model (gravity set to ``-gravity`` along z).
+    n, n_passive, n_active : int
+        Degrees of freedom n, passive l and active m (n = l + m).
+    joints : tuple of JointInfo
+        Every degree of freedom, in model order.
+    passive_joints, active_joints : tuple of str
+        Joint names of q1 (passive) and q2 (active), in model order.
+    passive_index, active_index : numpy.ndarray
+        Indices of q1 and q2 into ``q``/``v``.
+    blocks : Blocks
+        Indexers of q1, q2 and the blocks M11 ... M22.
+    damping : numpy.ndarray
+        Viscous joint damping from the URDF (N m s/rad), applied in ``h``.
+    coordinates : Coordinates
+        The map to and from Pinocchio's configurations.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        passive: Sequence[str] | None = None,
+        active: Sequence[str] | None = None,
+        declared_active: Sequence[str] = (),
+        gravity: float = 9.81,
+        source: str = "<pinocchio model>",
+        upright: np.ndarray | None = None,
+        hanging: np.ndarray | None = None,
+    ) -> None:
+        self.source = source
+        self.urdf_path: Path | None = None
+        self.package_dirs: list[str] = []
+        self.model = model.copy()
+        self.gravity = _check_gravity(gravity, source)
+        self.model.gravity.linear = np.array([0.0, 0.0, -self.gravity])
+        self.data = self.model.createData()
+
+        if self.model.nv == 0:
+            raise ModelError(f"{source}: the model has no movable joints (revolute, continuous or prismatic)")
+        kinds = joint_kinds(self.model, source)
+        check_inertias(self.model, self.data, source)
+        names = [self.model.names[j] for j in range(1, self.model.njoints)]
+        passive_names, active_names = resolve_partition(names, source, declared_active, passive, active)
+        self.passive_joints = tuple(passive_names)
+        self.active_joints = tuple(active_names)
+        self.joint_names = tuple(names)
+        self.n = self.model.nv
+        self.n_passive = len(passive_names)
+        self.n_active = len(active_names)
+        self.passive_index = np.array([names.index(j) for j in passive_names], dtype=np.intp)
+        self.active_index = np.array([names.index(j) for j in active_names], dtype=np.intp)
+        self.blocks = Blocks.from_indices(self.passive_index, self.active_index)
+        self.damping = np.array(self.model.damping, dtype=float)
+        self.damped = bool(np.any(self.damping != 0))
+        self.joints = tuple(joint_info(self.model, j, kinds[j - 1], names[j - 1] in passive_names)
+                            for j in range(1, self.model.njoints))
+        self.is_angle = np.array([info.is_angle for info in self.joints])
+        self.coordinates = Coordinates(self.model, [kind == "continuous" for kind in kinds])
+        self._tau_full = np.zeros(self.n)
+        self._upright = None if upright is None else self.check_state(upright)[0]
+        self._hanging = None if hanging is None else self.check_state(hanging)[0]
+
+    @classmethod
+    def from_pinocchio(
+        cls,
+        model: pin.Model,
+        passive: Sequence[str] | None = None,
+        active: Sequence[str] | None = None,
+        gravity: float | None = None,
+    ) -> System:
+        """Wrap a Pinocchio model built in code.
+
+        Parameters
+        ----------
+        model
+            The Pinocchio model.
+        passive, active
+            The passive (or active) joint names; one of them is required (a
+            model carries no transmissions).
+        gravity
+            Magnitude of gravity in m/s^2 (default: the model's own |g|).
+
+        Returns
+        -------
+        System
+        """
+        if not isinstance(model, pin.Model):
+            raise ModelError(f"from_pinocchio needs a pinocchio.Model, got {model!r}")
+        if passive is None and active is None:
+            raise AnnotationError(
+                f"model {model.name!r}: pass passive=[...] or active=[...]; "
+                "a Pinocchio model carries no transmissions"
+            )
+        g = float(np.linalg.norm(model.gravity.linear)) if gravity is None else gravity
+        return cls(model, passive=passive, active=active, gravity=g,
+                   source=f"<pinocchio model {model.name!r}>")
+
+    # -- pickling (process pools, Dask) ----------------------------------
+
+    def __getstate__(self) -> dict:
+        # Pinocchio's Data is a workspace: rebuilt on the other side.
+        state = self.__dict__.copy()
+        del state["data"]
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self.data = self.model.createData()
+
+    # -- coordinates -----------------------------------------------------
+
+    def to_pinocchio(self, q) -> np.ndarray:
+        """Pinocchio configuration (size ``model.nq``) of the coordinates ``q``.
+
+        Continuous joints become (cos, sin) pairs. Without continuous joints
+        ``q`` itself is returned; otherwise an internal buffer, valid until
+        the next call (copy it to keep it). Anything but a float array of n
+        entries goes through :meth:`check_state` first.
+        """
+        if not (isinstance(q, np.ndarray) and q.dtype == float and q.shape == (self.n,)):
+            q = self.check_state(q)[0]
+        return self.coordinates.to_pinocchio(q)
+
+    def from_pinocchio_configuration(self, q_pin) -> np.ndarray:
+        """Minimal coordinates (size n) of a Pinocchio configuration."""
+        return self.coordinates.from_pinocchio(q_pin)
+
+    def wrap(self, dq) -> np.ndarray:
+        """Wrap the angular entries of a configuration difference (n,), or
+        of rows of them (..., n), to [-pi, pi)."""
+        if np.shape(dq)[-1:] != (self.n,):
+            raise InputError(f"a configuration difference must have {self.n} entries per row "
+                             f"{list(self.joint_names)}, got shape {np.shape(dq)}")
+        return wrap_angles(dq, self.is_angle)
+
+    # -- validation ------------------------------------------------------
+
+    def check_state(self, q, v=_NO_VELOCITY) -> tuple[np.ndarray, np.ndarray | None]:
+        """Return ``q`` (and ``v``, when passed) as float arrays of length n.
+
+        Raises
+        ------
+        InputError
+            Wrong length, a complex or non-finite entry, or ``v=None``, naming
+            the argument.
+        """
+        where = f" for {self.source}"
+        q = check_vector(q, self.n, "q", where)
+        if v is _NO_VELOCITY:
+            return q, None
+        return q, check_vector(v, self.n, "v", where)
+
+    def check_torque(self, tau) -> np.ndarray:
+        """Return ``tau`` (active torques, ordered as ``active_joints``)."""
+        return check_vector(tau, self.n_active, "tau",
+                            f" for {self.source} (one per active joint {list(self.active_joints)})")
+
+    # -- dynamics --------------------------------------------------------
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """M(q), eq. (3): symmetric positive definite, armature included."""
+        q, _ = self.check_state(q)
+        return pin.crba(self.model, self.data, self.to_pinocchio(q))
+
+    def dynamics(self, q, v) -> PartitionedDynamics:
+        """The partitioned terms of eqs. (1)-(2) at ``(q, v)``.
+
+        ``h`` holds Coriolis, centrifugal and viscous damping terms,
+        ``phi`` gravity; blocks follow ``passive_index``/``active_index``.
+        """
+        q, v = self.check_state(q, v)
+        qp = self.to_pinocchio(q)
+        M = pin.crba(self.model, self.data, qp)
+        phi = pin.computeGeneralizedGravity(self.model, self.data, qp)
+        h = pin.nonLinearEffects(self.model, self.data, qp, v) - phi + self.damping * v
+        return PartitionedDynamics(M, h, phi, self.blocks)
+
+    def bias(self, q_pin: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """h + phi at a Pinocchio configuration, unchecked (hot path)."""
+        b = pin.nonLinearEffects(self.model, self.data, q_pin, v)
+        if self.damped:
+            b += self.damping * v
+        return b
+
+    def full_torque(self, tau: np.ndarray) -> np.ndarray:
+        """Generalized force S^T tau with the active torques in place."""
+        full = np.zeros(self.n)
+        full[self.active_index] = tau
+        return full
+
+    def forward_dynamics(self, q, v, tau) -> np.ndarray:
+        """Accelerations qdd from eqs. (1)-(2), with ``tau`` the active torques.
+
+        Computed by Pinocchio's ABA with the URDF's viscous damping
+        subtracted from the generalized force (ABA itself ignores it).
+        """
+        q, v = self.check_state(q, v)
+        tau = self.check_torque(tau)
+        qdd = self.accelerations(self.to_pinocchio(q), v, tau)
+        if not np.all(np.isfinite(qdd)):  # overflow, e.g. |v| ~ 1e200
+            raise SimulationError(f"{self.source}: the accelerations are not finite at q = {q.tolist()}, "
+                                  f"v = {v.tolist()}, tau = {tau.tolist()}: {qdd.tolist()}")
+        return qdd
+
+    def accelerations(self, q_pin: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Unchecked forward dynamics at a Pinocchio configuration (hot path)."""
+        full = self._tau_full
+        if self.damped:
+            np.multiply(self.damping, v, out=full)
+            np.negative(full, out=full)
+            full[self.blocks.q2] += tau
+        else:
+            full[self.blocks.q2] = tau  # the passive entries stay zero
+        return pin.aba(self.model, self.data, q_pin, v, full)
+
+    def linearize(self, q, v, tau) -> tuple[np.ndarray, np.ndarray]:
+        """Continuous-time linearization xdot = A dx + B dtau at ``(q, v, tau)``.
+
+        With x = (q, v): A = [[0, I], [d qdd/dq, d qdd/dv]], B = [[0], [M^-1 S^T]],
+        from Pinocchio's ABA derivatives (damping included in d qdd/dv).
+        """
+        q, v = self.check_state(q, v)
+        tau = self.check_torque(tau)
+        full = self.full_torque(tau) - self.damping * v
+        ddq_dq, ddq_dv, minv = pin.computeABADerivatives(self.model, self.data, self.to_pinocchio(q), v, full)
+        minv = np.array(minv)
+        n = self.n
+        A = np.zeros((2 * n, 2 * n))
+        A[:n, n:] = np.eye(n)
+        A[n:, :n] = ddq_dq
+        A[n:, n:] = ddq_dv - minv * self.damping  # d/dv of M^-1 (-D v)
+        B = np.zeros((2 * n, self.n_active))
+        B[n:, :] = minv[:, self.active_index]
+        return A, B
+
+    # -- energy ----------------------------------------------------------
+
+    def kinetic_energy(self, q, v) -> float:
+        """T = 1/2 v^T M(q) v."""
+        q, v = self.check_state(q, v)
+        return float(pin.computeKineticEnergy(self.model, self.data, self.to_pinocchio(q), v))
+
+    def potential_energy(self, q) -> float:
+        """Gravitational potential energy V(q), zero at the world origin."""
+        q, _ = self.check_state(q)
+        return float(pin.computePotentialEnergy(self.model, self.data, self.to_pinocchio(q)))
+
+    def energy(self, q, v) -> float:
+        """Total mechanical energy T + V."""
+        return self.kinetic_energy(q, v) + self.potential_energy(q)
+
+    # -- special configurations ----------------------------------------
+
+    def upright_configuration(self) -> np.ndarray:
+        """The configuration of highest potential energy (every link up).
+
+        Found by maximizing V(q) from several starts; angles wrapped to
+        [-pi, pi). For the paper's Acrobot: (pi/2, 0).
+        """
+        if self._upright is None:
+            self._upright = potential_extremum(self, sign=-1.0)
+        return self._upright.copy()
+
+    def hanging_configuration(self) -> np.ndarray:
+        """The configuration of lowest potential energy (at rest, hanging)."""
+        if self._hanging is None:
+            self._hanging = potential_extremum(self, sign=+1.0)
+        return self._hanging.copy()
+
+    def sampling_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Ranges to sample each coordinate over: the URDF limits, or
+        [-pi, pi) for angles without a usable range, [-1, 1] m otherwise."""
+        lower = np.empty(self.n)
+        upper = np.empty(self.n)
+        for i, joint in enumerate(self.joints):
+            if np.isfinite(joint.lower) and np.isfinite(joint.upper):
+                lower[i], upper[i] = joint.lower, joint.upper
+            elif joint.is_angle:
+                lower[i], upper[i] = -np.pi, np.pi
+            else:
+                lower[i], upper[i] = -1.0, 1.0
+        return lower, upper
+
+    def __repr__(self) -> str:
+        return (
+            f"System({Path(self.source).name if self.urdf_path else self.source!s}, "
+            f"n={self.n}, passive={list(self.passive_joints)}, "
+            f"active={list(self.active_joints)}, gravity={self.gravity:g})"
+        )
+
+
+def _folders(package_dirs) -> list:
+    """``package_dirs`` as a list of folders: one path, or an iterable of them."""
+    if package_dirs is None:
+        return []
+    if isinstance(package_dirs, (str, os.PathLike)):
+        return [package_dirs]
+    folders = list(package_dirs) if hasattr(package_dirs, "__iter__") else None
+    if folders is None or not all(isinstance(p, (str, os.PathLike)) for p in folders):
+        raise ModelError(f"package_dirs must be a folder or a list of folders, got {package_dirs!r}")
+    return folders
+
+
+def _check_gravity(gravity: float, source: str) -> float:
+    try:
+        g = float(gravity)
+    except (TypeError, ValueError):
+        raise InputError(f"{source}: gravity must be a number in m/s^2, got {gravity!r}") from None
+    if not np.isfinite(g) or g < 0:
+        raise InputError(f"{source}: gravity must be finite and >= 0 (magnitude along -z), got {g}")
+    return g
+
+
+def check_system(system, label: str = "system") -> System:
+    """``system`` itself when it is a :class:`System`, else :class:`InputError`
+    (a URDF path passed where a loaded system belongs, say)."""
+    if not isinstance(system, System):
+        hint = " (load it first: underact.load(path))" if isinstance(system, (str, Path)) else ""
+        raise InputError(f"{label} must be an underact System{hint}, got {system!r}")
+    return system

@@ -1,0 +1,209 @@
+"""Reading URDF files as others publish them, before Pinocchio sees them.
+
+Pinocchio's parser (urdfdom) refuses some legal files, silently drops what
+it cannot parse, and reports on the process's stderr. So underact parses the
+XML itself first and hands Pinocchio a normalized text:
+
+- a joint whose parent ``world`` is never defined as a link loads as in
+  Drake, where the world is implicit: ``<link name="world"/>`` is added;
+- relative mesh paths (``./meshes/link1.obj``) are made absolute against
+  the URDF's folder, ``file://`` paths lose their scheme;
+- urdfdom's own stderr lines never reach the user: they are captured, and
+  an error names the file and the culprit instead.
+
+Mimic joints are refused (Pinocchio would make them independent degrees of
+freedom). :func:`resolve_meshes` finds every mesh of the visuals before
+anything is drawn, so a missing one is known before a run, not after it.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import xml.etree.ElementTree as ET
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import pinocchio as pin
+
+from ..exceptions import ModelError
+
+__all__ = ["UrdfDocument", "read_urdf", "build_model", "resolve_meshes", "MeshReport"]
+
+#: The link Drake and others treat as defined even when a file does not define it.
+WORLD = "world"
+
+
+@dataclass(frozen=True)
+class UrdfDocument:
+    """A parsed URDF: its file, its ``<robot>`` element and the normalized
+    text that Pinocchio is given.
+
+    Attributes
+    ----------
+    path : pathlib.Path
+        The file.
+    robot : xml.etree.ElementTree.Element
+        The ``<robot>`` element as written (annotations are read from it).
+    text : str
+        The normalized document (implicit world added, mesh paths absolute).
+    """
+
+    path: Path
+    robot: ET.Element
+    text: str
+
+    @property
+    def folder(self) -> Path:
+        """The folder the URDF's relative paths are resolved against."""
+        return self.path.parent
+
+
+def read_urdf(path: str | Path) -> UrdfDocument:
+    """Parse a URDF file and normalize it for Pinocchio.
+
+    Raises
+    ------
+    ModelError
+        If the file is missing, unreadable, not XML, not a ``<robot>``, or
+        has a mimic joint; each message names the file.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ModelError(f"URDF file not found: {path}")
+    try:
+        tree = ET.parse(path)
+    except ET.ParseError as err:
+        raise ModelError(f"malformed URDF {path}: {err}") from None
+    except OSError as err:
+        raise ModelError(f"cannot read URDF {path}: {err}") from None
+    robot = tree.getroot()
+    if robot.tag != "robot":
+        raise ModelError(f"{path}: root element is <{robot.tag}>, expected <robot>")
+    _refuse_mimic_joints(robot, path)
+    normalized = ET.fromstring(ET.tostring(robot))
+    _add_implicit_world(normalized)
+    _absolute_mesh_paths(normalized, path.parent)
+    return UrdfDocument(path, robot, ET.tostring(normalized, encoding="unicode"))
+
+
+def build_model(document: UrdfDocument) -> pin.Model:
+    """The Pinocchio model of a document, urdfdom's stderr captured.
+
+    Raises
+    ------
+    ModelError
+        Pinocchio refuses the file; the message names it and carries
+        urdfdom's own explanation.
+    """
+    with _captured_stderr() as captured:
+        try:
+            return pin.buildModelFromXML(document.text)
+        except (RuntimeError, ValueError) as err:
+            failure = err
+    detail = " ".join(captured.text.split()) or str(failure)
+    raise ModelError(f"Pinocchio cannot build a model from {document.path}: {detail}")
+
+
+@dataclass(frozen=True)
+class MeshReport:
+    """What :func:`resolve_meshes` found.
+
+    Attributes
+    ----------
+    text : str
+        The document with every found mesh path absolute and the visuals of
+        missing meshes removed.
+    missing : tuple of (str, str)
+        (link, mesh path as written) of every mesh that was not found.
+    outside : tuple of pathlib.Path
+        Found meshes that lie outside the URDF's folder and the package
+        folders (their files would be inlined into a shared HTML page).
+    """
+
+    text: str
+    missing: tuple[tuple[str, str], ...]
+    outside: tuple[Path, ...]
+
+
+def resolve_meshes(document: UrdfDocument, package_dirs: Sequence[str | Path]) -> MeshReport:
+    """Find the file of every visual mesh: ``package://NAME/rest`` in
+    ``package_dirs`` (each a folder holding package folders), other paths as
+    the normalized document has them (absolute)."""
+    robot = ET.fromstring(document.text)
+    roots = [document.folder.resolve(), *(Path(p).resolve() for p in package_dirs)]
+    missing, outside = [], []
+    for link in robot.iter("link"):
+        for visual in list(link.findall("visual")):
+            mesh = visual.find("geometry/mesh")
+            if mesh is None:
+                continue
+            written = mesh.get("filename", "")
+            found = _mesh_file(written, package_dirs)
+            if found is None:
+                missing.append((link.get("name", ""), written))
+                link.remove(visual)
+                continue
+            mesh.set("filename", str(found))
+            if not any(found.resolve().is_relative_to(root) for root in roots):
+                outside.append(found)
+    return MeshReport(ET.tostring(robot, encoding="unicode"), tuple(missing), tuple(dict.fromkeys(outside)))
+
+
+def _mesh_file(written: str, package_dirs: Sequence[str | Path]) -> Path | None:
+    if written.startswith("package://"):
+        rest = written.removeprefix("package://")
+        candidates = [Path(folder) / rest for folder in package_dirs]
+    else:
+        candidates = [Path(written)]
+    return next((path for path in candidates if path.is_file()), None)
+
+
+def _refuse_mimic_joints(robot: ET.Element, path: Path) -> None:
+    # Pinocchio's URDF parser ignores <mimic>: the joint would become an
+    # independent degree of freedom, silently dropping the coupling.
+    for joint in robot.iter("joint"):
+        if joint.find("mimic") is not None:
+            raise ModelError(
+                f"{path}: joint {joint.get('name')!r} is a mimic joint; underact refuses mimic "
+                "joints (Pinocchio would treat it as an independent degree of freedom)"
+            )
+
+
+def _add_implicit_world(robot: ET.Element) -> None:
+    links = {link.get("name") for link in robot.findall("link")}
+    parents = {parent.get("link") for parent in robot.iter("parent")}
+    if WORLD in parents and WORLD not in links:
+        robot.insert(0, ET.Element("link", name=WORLD))
+
+
+def _absolute_mesh_paths(robot: ET.Element, folder: Path) -> None:
+    for mesh in robot.iter("mesh"):
+        written = mesh.get("filename")
+        if not written or written.startswith("package://"):
+            continue
+        path = Path(written.removeprefix("file://"))
+        mesh.set("filename", str(path if path.is_absolute() else (folder / path).resolve()))
+
+
+class _Captured:
+    text = ""
+
+
+@contextmanager
+def _captured_stderr() -> Iterator[_Captured]:
+    """Capture what C++ code writes to file descriptor 2 (urdfdom's
+    console_bridge), so it never reaches the user's terminal."""
+    captured = _Captured()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield captured
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            captured.text = sink.read().decode("utf-8", errors="replace")

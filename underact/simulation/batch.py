@@ -1,0 +1,125 @@
+"""Controllers and closed-loop simulation for N states at once.
+
+The dynamics come from :class:`~underact.model.batch.BatchDynamics`
+(Pinocchio's ModelPool); each controller's ``batch_torques`` runs its
+compiled law over the rows: the same code as the single-state call. States
+are stacked as rows: ``Q`` and ``V`` are (N, n), torques (N, m).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._checks import positive_integer
+from ..control.base import Controller
+from ..exceptions import InputError, SimulationError
+from ..model.batch import BatchDynamics
+from ..model.system import System, check_system
+from .checks import check_controller, check_steps
+
+__all__ = ["BatchTrajectory", "control_batch", "simulate_batch", "rk4_batch_step"]
+
+
+def control_batch(controller: Controller, t: float, Q: np.ndarray, V: np.ndarray,
+                  dynamics: BatchDynamics, balancing: np.ndarray | None = None) -> np.ndarray:
+    """Saturated torques (N, m) of ``controller`` at N states.
+
+    Supports :class:`ModelBasedController` laws (the PFL controllers),
+    :class:`LQR`, and a :class:`Supervisor` of those, whose per-state mode is
+    ``balancing`` (a boolean array, updated in place; all False when None).
+
+    Raises
+    ------
+    InputError
+        ``Q``/``V`` are not finite (N, n) arrays for the controller's
+        system, or the controller has no batched law.
+    """
+    _require_controller(controller)
+    Q, V = dynamics.check_states(Q, V)
+    if controller.system.n != dynamics.system.n:
+        raise InputError(f"controller {type(controller).__name__} is for n = {controller.system.n} "
+                         f"joints, the batched dynamics for n = {dynamics.system.n}")
+    if balancing is None:
+        balancing = np.zeros(len(Q), dtype=bool)
+    return controller.batch_torques(t, Q, V, dynamics, balancing)
+
+
+def _require_controller(controller) -> None:
+    if not isinstance(controller, Controller):
+        raise InputError(f"batched evaluation needs an underact Controller (CollocatedPFL, NonCollocatedPFL, "
+                         f"LQR or Supervisor), got {controller!r}")
+
+
+@dataclass
+class BatchTrajectory:
+    """N closed-loop runs sampled together: ``t`` (T,), ``q``/``v`` (T, N, n),
+    ``tau`` (T, N, m), ``balancing`` (T, N) for a Supervisor (else all False)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    tau: np.ndarray
+    balancing: np.ndarray
+
+    def __repr__(self) -> str:
+        T, N, n = self.q.shape
+        return f"BatchTrajectory({N} runs x {T} samples, t = {self.t[0]:g}..{self.t[-1]:g} s, n = {n})"
+
+    def final_states(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.q[-1], self.v[-1]
+
+
+def simulate_batch(system: System, controller: Controller, Q0, V0, duration: float = 10.0,
+                   dt: float = 1e-3, record_every: int = 10, threads: int | None = None) -> BatchTrajectory:
+    """Simulate N closed loops at once (same system and controller, one row of
+    ``Q0``/``V0`` each), with the same RK4 and zero-order hold as
+    :func:`underact.simulate` (control every ``dt``).
+
+    Samples are kept every ``record_every`` steps (and at the end) to bound
+    memory: 1,000 runs of 10 s at dt = 1 ms would need 640 MB otherwise.
+
+    Raises
+    ------
+    SimulationError
+        A run became non-finite; the message names the run index and time.
+    """
+    check_controller(controller, check_system(system))
+    _require_controller(controller)
+    dynamics = BatchDynamics(system, threads)
+    Q, V = dynamics.check_states(Q0, V0)
+    Q, V = Q.copy(), V.copy()
+    dt = check_steps(duration, dt, None, 1)[0]
+    steps = int(round(float(duration) / dt))
+    record_every = positive_integer(record_every, "record_every")
+    controller.reset()
+    balancing = np.zeros(len(Q), dtype=bool)
+    kept = sorted(set(range(0, steps + 1, record_every)) | {steps})
+    out_q, out_v, out_tau, out_b = [], [], [], []
+    for k in range(steps + 1):
+        tau = controller.batch_torques(k * dt, Q, V, dynamics, balancing)
+        if k == kept[len(out_q)]:
+            out_q.append(Q.copy()), out_v.append(V.copy()), out_tau.append(tau), out_b.append(balancing.copy())
+        if k == steps:
+            break
+        Q, V = rk4_batch_step(dynamics, Q, V, tau, dt)
+        bad = ~(np.all(np.isfinite(Q), axis=1) & np.all(np.isfinite(V), axis=1))
+        if np.any(bad):
+            raise SimulationError(f"run {int(np.flatnonzero(bad)[0])} became non-finite at t = {(k + 1) * dt:.6g} s")
+    return BatchTrajectory(np.array(kept) * dt, np.array(out_q), np.array(out_v), np.array(out_tau),
+                           np.array(out_b))
+
+
+def rk4_batch_step(dynamics: BatchDynamics, Q, V, tau, h):
+    """One classical RK4 step of every row of (Q, V) under torques ``tau``."""
+    acc = dynamics.accelerations
+    A1 = acc(Q, V, tau)
+    Q2, V2 = Q + 0.5 * h * V, V + 0.5 * h * A1
+    A2 = acc(Q2, V2, tau)
+    Q3, V3 = Q + 0.5 * h * V2, V + 0.5 * h * A2
+    A3 = acc(Q3, V3, tau)
+    Q4, V4 = Q + h * V3, V + h * A3
+    A4 = acc(Q4, V4, tau)
+    return (Q + h / 6.0 * (V + 2.0 * V2 + 2.0 * V3 + V4),
+            V + h / 6.0 * (A1 + 2.0 * A2 + 2.0 * A3 + A4))

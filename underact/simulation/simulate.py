@@ -1,0 +1,144 @@
+"""Closed-loop simulation: fixed-step RK4 with a zero-order-hold controller."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._kernels.integrators import all_finite, rk4_combine, rk4_stage
+from ..exceptions import InputError, SimulationError
+from ..model.system import System, check_system
+from .checks import check_controller, check_steps
+from .trajectory import Trajectory
+
+__all__ = ["simulate", "rk4_step"]
+
+
+def simulate(
+    system: System,
+    controller,
+    q0,
+    v0,
+    duration: float = 10.0,
+    dt: float = 1e-3,
+    control_dt: float | None = None,
+    substeps: int = 1,
+    progress: bool = False,
+) -> Trajectory:
+    """Integrate ``M qdd + h + phi = S^T tau`` under ``tau = controller(t, q, v)``.
+
+    The controller is sampled every ``control_dt`` (default ``dt``) and its
+    torque held constant in between (zero-order hold); each ``dt`` is split
+    into ``substeps`` classical RK4 steps. The trajectory has one row per
+    ``dt``, from t = 0 to ``duration``; ``tau[k]`` is the torque applied over
+    ``[t_k, t_k + dt)``.
+
+    Parameters
+    ----------
+    system
+        The plant.
+    controller
+        Any callable ``(t, q, v) -> tau`` (active torques); ``reset()`` is
+        called first when it has one, and its ``mode`` attribute, when
+        present, is recorded.
+    q0, v0
+        Initial state (angles in radians).
+    progress
+        Show a progress bar (tqdm) for long runs.
+
+    Raises
+    ------
+    SimulationError
+        The state or the torque became non-finite; the message gives the time.
+    InputError
+        Bad initial state, step sizes or controller output shape.
+    """
+    q, v = check_system(system).check_state(q0, v0)
+    q, v = q.copy(), v.copy()
+    check_controller(controller, system)
+    dt, control_every, substeps = check_steps(duration, dt, control_dt, substeps)
+    steps = int(round(float(duration) / dt))
+    if hasattr(controller, "reset"):
+        controller.reset()
+    n, m = system.n, system.n_active
+    t_out = np.arange(steps + 1) * dt
+    q_out = np.empty((steps + 1, n))
+    v_out = np.empty((steps + 1, n))
+    tau_out = np.empty((steps + 1, m))
+    mode_out = []
+    saturated = np.zeros(steps + 1, dtype=bool)
+    h = dt / substeps
+    tau = np.zeros(m)
+    stages = tuple(np.empty(n) for _ in range(6))  # the RK4 stages' states, reused every step
+    bar = _progress_bar(steps, progress)
+    for k in range(steps + 1):
+        t = k * dt
+        q_out[k], v_out[k] = q, v
+        if k % control_every == 0:
+            before = getattr(controller, "saturation_count", 0)
+            tau = _control(controller, t, q, v, m)
+            saturated_now = getattr(controller, "saturation_count", 0) != before
+            mode = getattr(controller, "mode", "")
+        tau_out[k] = tau
+        mode_out.append(mode)
+        saturated[k] = saturated_now
+        if k == steps:
+            break
+        for _ in range(substeps):
+            q, v, finite = rk4_step(system, q, v, tau, h, stages)
+        if not finite:
+            raise SimulationError(
+                f"the state became non-finite at t = {t + dt:.6g} s (last finite state at "
+                f"t = {t:.6g} s: q = {q_out[k].tolist()}, v = {v_out[k].tolist()}, "
+                f"tau = {tau.tolist()})"
+            )
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    return Trajectory(t_out, q_out, v_out, tau_out, np.array(mode_out), system.joint_names,
+                      system.active_joints, saturated)
+
+
+def _control(controller, t: float, q: np.ndarray, v: np.ndarray, m: int) -> np.ndarray:
+    output = controller(t, q, v)
+    try:
+        if output is None:
+            raise TypeError("it returned None")
+        tau = np.asarray(output, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as err:
+        raise InputError(f"controller {controller!r} did not return torques at t = {t:.6g} s: {err}") from err
+    if tau.shape != (m,):
+        raise InputError(f"controller {controller!r} returned {tau.shape[0]} torques, expected {m}")
+    if not all_finite(tau):
+        raise SimulationError(f"the controller returned a non-finite torque {tau.tolist()} at t = {t:.6g} s "
+                              f"(q = {q.tolist()}, v = {v.tolist()})")
+    return tau
+
+
+def rk4_step(system: System, q, v, tau, h, stages):
+    """One classical Runge-Kutta step of (q, v)' = (v, qdd(q, v, tau)):
+    the next (q, v) as new arrays, and whether they are finite. ``stages``
+    holds six work buffers (n,)."""
+    acc = system.accelerations
+    to_pin = system.to_pinocchio
+    q2, v2, q3, v3, q4, v4 = stages
+    a1 = acc(to_pin(q), v, tau)
+    rk4_stage(q, v, v, a1, 0.5 * h, q2, v2)
+    a2 = acc(to_pin(q2), v2, tau)
+    rk4_stage(q, v, v2, a2, 0.5 * h, q3, v3)
+    a3 = acc(to_pin(q3), v3, tau)
+    rk4_stage(q, v, v3, a3, h, q4, v4)
+    a4 = acc(to_pin(q4), v4, tau)
+    q_next, v_next = np.empty_like(q), np.empty_like(v)
+    finite = rk4_combine(q, v, v2, v3, v4, a1, a2, a3, a4, h, q_next, v_next)
+    return q_next, v_next, finite
+
+
+def _progress_bar(steps: int, enabled: bool):
+    if not enabled:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None
+    return tqdm(total=steps, unit="step", desc="simulate", leave=False)

@@ -1,0 +1,94 @@
+"""Figures of closed-loop runs: time histories in the style of the paper's
+Figures 7 and 9, and saving figures. Built on matplotlib's object API with
+the Agg backend, so they work on a machine without a display."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .._checks import positive_number  # noqa: E402
+from ..exceptions import InputError  # noqa: E402
+from ..simulation.trajectory import Trajectory  # noqa: E402
+
+__all__ = ["plot_time_history", "save_figure", "new_axes"]
+
+_MODE_COLORS = {"swing-up": "#fde7c8", "balance": "#d4ecd4"}
+
+
+def plot_time_history(trajectory: Trajectory, system=None, title: str | None = None):
+    """Joint angles, velocities, torques and controller mode against time.
+
+    Angles are unwrapped as simulated; spans in each controller mode are
+    shaded (swing-up orange, balance green), and switch times marked.
+    Returns the matplotlib ``Figure``.
+    """
+    if not isinstance(trajectory, Trajectory):
+        raise InputError(f"plot_time_history needs a Trajectory, got {trajectory!r}")
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7.5), sharex=True, constrained_layout=True)
+    t = trajectory.t
+    passive = set(system.passive_joints) if system is not None else set()
+    for i, name in enumerate(trajectory.joint_names):
+        style = "--" if name in passive else "-"
+        label = f"{name} ({'passive' if name in passive else 'active'})" if system else name
+        axes[0].plot(t, trajectory.q[:, i], style, label=label)
+        axes[1].plot(t, trajectory.v[:, i], style, label=label)
+    for i, name in enumerate(trajectory.active_joints):
+        axes[2].plot(t, trajectory.tau[:, i], label=name)
+    axes[0].set_ylabel("angle [rad]")
+    axes[1].set_ylabel("velocity [rad/s]")
+    axes[2].set_ylabel("torque [N m]")
+    axes[2].set_xlabel("time [s]")
+    for ax in axes:
+        _shade_modes(ax, trajectory)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper right", fontsize="small")
+    axes[0].set_title(title or "closed-loop response")
+    return fig
+
+
+def _shade_modes(ax, trajectory: Trajectory) -> None:
+    modes = trajectory.mode
+    if len(modes) == 0:
+        return
+    changes = np.flatnonzero(modes[1:] != modes[:-1]) + 1
+    starts = np.r_[0, changes]
+    ends = np.r_[changes, len(modes) - 1]
+    for start, end in zip(starts, ends):
+        color = _MODE_COLORS.get(str(modes[start]))
+        if color:
+            ax.axvspan(trajectory.t[start], trajectory.t[end], color=color, alpha=0.6, lw=0)
+    for c in changes:
+        ax.axvline(trajectory.t[c], color="0.4", lw=0.8, ls=":")
+
+
+def save_figure(fig, path: str | Path, dpi: int = 150) -> Path:
+    """Save ``fig`` (format from the suffix: .png, .svg, .pdf) and close it."""
+    if not isinstance(fig, Figure):
+        raise InputError(f"save_figure needs a matplotlib Figure, got {fig!r}")
+    path = Path(path)
+    if path.suffix.lower() not in (".png", ".svg", ".pdf"):
+        raise InputError(f"cannot save a figure as {path.name!r}: use .png, .svg or .pdf")
+    if dpi != "figure":  # matplotlib's "the figure's own dpi"
+        dpi = positive_number(dpi, "dpi")
+    try:
+        fig.savefig(path, dpi=dpi)
+    except OSError as err:
+        raise InputError(f"cannot write figure {path}: {err.strerror or err}") from None
+    finally:
+        plt.close(fig)
+    return path
+
+
+def new_axes(ax, figsize):
+    """``ax`` and its figure, or a new figure of ``figsize`` with one axes."""
+    if ax is not None:
+        return ax.figure, ax
+    fig, ax = plt.subplots(figsize=figsize, constrained_layout=True)
+    return fig, ax
