@@ -51,7 +51,6 @@ def controller_call(calls: int) -> str:
     qp = system.to_pinocchio(q).copy()
     M = pin.crba(system.model, system.data, qp).copy()
     b = system.bias(qp, v).copy()
-    ref = controller.reference.evaluate(0.0, q, v, M)
 
     def us(call):
         return median_call_time(call, calls) * 1e6

@@ -1,7 +1,8 @@
 """Swing the three-link gymnast up from hanging to a handstand on the bar.
 
-Run ``python examples/gymnast_swingup.py [figure.png]`` from any folder: it prints the outcome and writes the time history (angles, velocities,
-torques, with the swing-up and balance phases shaded), by default to
+Run ``python examples/gymnast_swingup.py [figure.png]`` from any folder: it
+prints the outcome and writes the time history (angles, velocities, torques,
+with the swing-up and balance phases shaded), by default to
 ``gymnast_swingup.png``.
 
 The hands are passive on the bar; the shoulder and hip are active
@@ -21,7 +22,6 @@ import numpy as np
 
 import underact as ua
 from underact.viz.plots import plot_time_history, save_figure
-
 
 gymnast = ua.load(ua.models.path("gymnast"))
 controller = ua.swing_up(gymnast, method="collocated")  # defaults scale with the model

@@ -19,7 +19,6 @@ import numpy as np
 import underact as ua
 from underact.viz.playback import play
 
-
 acrobot = ua.load(ua.models.path("acrobot"), gravity=9.8)  # Table 1 of the paper, g = 9.8
 goal = acrobot.upright_configuration()
 controller = ua.swing_up(acrobot, goal=goal)

@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 
 import underact as ua
-from underact.apps.paper import reproduce, summary_text
 from underact.analysis import CollocatedZeroDynamics, NonCollocatedZeroDynamics, find_equilibria
+from underact.apps.paper import reproduce, summary_text
 
 OUT = Path(sys.argv[1] if len(sys.argv) > 1 else "paper_figures")
 

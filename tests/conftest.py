@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from support import URDF
 
 import underact as ua
+from support import URDF
 
 
 @pytest.fixture(scope="session")

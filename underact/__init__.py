@@ -12,6 +12,7 @@ names (``ua.find_equilibria``, ``ua.battery``, ``ua.viz``, ...).
 """
 
 from importlib import import_module
+from importlib.metadata import version
 
 from .control import (
     LQR,
@@ -37,12 +38,10 @@ from .exceptions import (
     UnderactError,
     UnderactWarning,
 )
-from .model import CouplingReport, JointInfo, PartitionedDynamics, System, inertial_coupling, load, models
-from .model import resources
-from .simulation import SwingUpResult, Trajectory, evaluate_swing_up, simulate
-from .simulation import batch
+from .model import CouplingReport, JointInfo, PartitionedDynamics, System, inertial_coupling, load, models, resources
+from .simulation import SwingUpResult, Trajectory, batch, evaluate_swing_up, simulate
 
-__version__ = "0.1.0"
+__version__ = version("underact")
 
 #: Names loaded on first use: name -> the module that defines it.
 _LAZY = {

@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 
 import underact as ua
-from underact.apps.cli import main
-from underact.exceptions import CouplingError, InputError
+from support import TABLE1
 from underact.analysis import (
     CollocatedZeroDynamics,
     NonCollocatedZeroDynamics,
@@ -19,8 +18,8 @@ from underact.analysis import (
     integrate,
     phase_portrait,
 )
-
-from support import TABLE1
+from underact.apps.cli import main
+from underact.exceptions import CouplingError, InputError
 
 P = TABLE1
 FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8", "fig9")

@@ -17,7 +17,8 @@ def test_benchmark_quick_mode_writes_every_row(tmp_path):
     result = json.loads(out.read_text())
     assert result["quick"] is True and result["machine"]["cores"] >= 1
     rows = {(r["group"], r["system"], r["what"]) for r in result["rows"]}
-    systems = {"acrobot", "pendubot", "gymnast"} | {f"chain{n}-{s}" for n in (2, 4, 8, 16, 32) for s in ("base", "half")}
+    chains = {f"chain{n}-{s}" for n in (2, 4, 8, 16, 32) for s in ("base", "half")}
+    systems = {"acrobot", "pendubot", "gymnast"} | chains
     for system in systems:
         for controller in ("CollocatedPFL", "NonCollocatedPFL", "LQR", "Supervisor"):
             assert ("latency", system, controller) in rows, (system, controller)

@@ -10,7 +10,6 @@ import sys
 import pytest
 
 import underact as ua
-
 from support import ROOT, URDF
 
 

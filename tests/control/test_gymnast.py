@@ -12,9 +12,8 @@ import scipy.linalg
 import sympy as sp
 
 import underact as ua
-from underact.model.chains import gymnast as gymnast_from_anthropometry
-
 from support import URDF
+from underact.model.chains import gymnast as gymnast_from_anthropometry
 
 HANDSTAND = np.array([np.pi / 2, 0.0, 0.0])
 HANGING = np.array([-np.pi / 2, 0.0, 0.0])

@@ -14,9 +14,8 @@ import numpy as np
 import pytest
 
 import underact as ua
-from underact.control import ConstantReference
-
 from support import URDF
+from underact.control import ConstantReference
 
 #: The small Acrobot: two uniform rods of 0.5 kg, 0.2 m and 0.3 m long.
 SMALL = dict(lengths=(0.2, 0.3), masses=(0.5, 0.5))

@@ -11,9 +11,8 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import underact as ua
-from underact.model import chains as models
-
 from support import TABLE1
+from underact.model import chains as models
 
 PROPERTY = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 #: For properties that run the coupling check (1024 samples) on every example.

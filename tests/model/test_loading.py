@@ -11,7 +11,6 @@ import pytest
 
 import underact as ua
 from support import URDF
-
 from underact.model.resources import example_robot_data_share, example_robot_data_urdf
 
 ERD_SHARE = example_robot_data_share()
@@ -217,8 +216,8 @@ def test_system_survives_pickling(acrobot, rng):
 def test_mimic_joint_is_refused(tmp_path):
     extra = TRANSMISSION_J2
     path = two_link_urdf(tmp_path, extra=extra)
-    path.write_text(path.read_text().replace('<origin xyz="1 0 0"/><axis xyz="0 -1 0"/>',
-                                             '<origin xyz="1 0 0"/><axis xyz="0 -1 0"/><mimic joint="j1" multiplier="2"/>'))
+    joint = '<origin xyz="1 0 0"/><axis xyz="0 -1 0"/>'
+    path.write_text(path.read_text().replace(joint, joint + '<mimic joint="j1" multiplier="2"/>'))
     with pytest.raises(ua.ModelError, match="'j2' is a mimic joint") as err:
         ua.load(path)
     assert "test.urdf" in str(err.value)
@@ -294,7 +293,8 @@ def test_an_impossible_but_computable_inertia_loads_with_a_warning(tmp_path, ten
 SPHERICAL_PENDULUM = """<?xml version="1.0"?>
 <robot name="spherical">
   <link name="base"/>
-  <link name="yoke"><inertial><mass value="0.0"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
+  <link name="yoke"><inertial><mass value="0.0"/>
+    <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
   <link name="bob"><inertial><origin xyz="0 0 -1"/><mass value="1.0"/>
     <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.0"/></inertial></link>
   <joint name="yaw" type="continuous"><parent link="base"/><child link="yoke"/><axis xyz="0 0 1"/></joint>

@@ -6,10 +6,9 @@ import numpy as np
 import pytest
 
 import underact as ua
+from support import URDF
 from underact.model.batch import BatchDynamics
 from underact.simulation.batch import control_batch, simulate_batch
-
-from support import URDF
 
 
 @pytest.fixture(scope="module", params=["acrobot", "pendubot"])
@@ -112,7 +111,8 @@ def test_batched_input_errors(acrobot):
     with pytest.raises(ua.InputError, match="built for .*gymnast.urdf.*n = 3"):
         simulate_batch(acrobot, ua.LQR(gymnast), np.zeros((4, 2)), np.zeros((4, 2)), duration=0.01)
     # the step arguments are checked as simulate checks them
-    for kwargs, message in ((dict(duration=0.0105), "whole number"), (dict(duration="long"), "duration must be a number"),
+    for kwargs, message in ((dict(duration=0.0105), "whole number"),
+                            (dict(duration="long"), "duration must be a number"),
                             (dict(dt=-1e-3), "dt must be positive"),
                             (dict(record_every=0), "record_every must be a positive integer"),
                             (dict(threads=0), "threads must be a positive integer")):

@@ -11,21 +11,19 @@ import numpy as np
 import pytest
 
 import underact as ua
+from support import URDF
 from underact.apps.cli import main
 from underact.exceptions import InputError
+from underact.studies.battery import battery
+from underact.studies.criterion import Criterion
 from underact.studies.executors import SerialExecutor, local_executor
 from underact.studies.journal import Journal
 from underact.studies.perturbations import EFFECTS, Perturbation
-from underact.studies.battery import battery
-from underact.studies.criterion import Criterion
 from underact.studies.runs import run_all
 from underact.studies.specs import SystemSpec
-from underact.viz.studies import plot_battery
 from underact.studies.sweeps import basin, gain_sweep
-from underact.viz.studies import plot_map
 from underact.studies.tuning import load_gains, tune
-
-from support import URDF
+from underact.viz.studies import plot_battery, plot_map
 
 #: Short runs: the tests check the machinery, not whether 1 s is enough to swing up.
 SHORT = dict(duration=1.0, criterion=Criterion(hold=0.5), progress=False)

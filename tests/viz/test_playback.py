@@ -24,9 +24,9 @@ from PIL import Image
 
 import underact as ua
 from support import URDF
-from underact.viz import playback
 from underact.apps.cli import main
 from underact.exceptions import InputError, ModelError
+from underact.viz import playback
 from underact.viz.playback import export_html, play
 
 ACROBOT = URDF / "acrobot.urdf"

@@ -110,8 +110,8 @@ def latency_rows(quick: bool) -> list[Row]:
         aba = median_call_time(lambda: pin.aba(model, data, qp, v, np.zeros(system.n)), calls)
         rows.append(Row("floor", name, "crba + nonLinearEffects", floor * 1e6, "us"))
         rows.append(Row("floor", name, "aba", aba * 1e6, "us"))
-        rows.append(Row("latency", name, "System.dynamics", median_call_time(lambda: system.dynamics(q, v), calls) * 1e6,
-                        "us", floor * 1e6, median_call_time(lambda: system.dynamics(q, v), calls) / floor))
+        dynamics = median_call_time(lambda: system.dynamics(q, v), calls)
+        rows.append(Row("latency", name, "System.dynamics", dynamics * 1e6, "us", floor * 1e6, dynamics / floor))
         if system.n_passive > system.n_active:
             continue
         for label, controller in _controllers(system).items():

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from importlib.metadata import version
 
 import numpy as np
 
@@ -27,9 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="underact",
         description="Swing up, balance and analyse underactuated robots from a URDF.",
     )
-    from .. import __version__
-
-    parser.add_argument("--version", action="version", version=f"underact {__version__}")
+    parser.add_argument("--version", action="version", version=f"underact {version('underact')}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
     info = sub.add_parser("info", help="joints, passive/active partition and inertial coupling")

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..exceptions import InputError
 from .._checks import positive_number
+from ..exceptions import InputError
 from .base import Controller
 from .lqr import LQR
 

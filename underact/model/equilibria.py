@@ -2,75 +2,51 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 import pinocchio as pin
 
-if TYPE_CHECKING:
-    from .system import System
+from .coordinates import Coordinates, wrap_angles
 
-__all__ = ["potential_extremum", "passive_rest"]
+__all__ = ["potential_extremum"]
 
 
-def potential_extremum(system: System, sign: float) -> np.ndarray:
+def potential_extremum(model: pin.Model, coordinates: Coordinates, starts: tuple[np.ndarray, np.ndarray],
+                       limits: list[tuple[float | None, float | None]], angles: np.ndarray,
+                       sign: float) -> np.ndarray:
     """The configuration of least (``sign`` +1) or greatest (-1) potential
-    energy: L-BFGS-B from eight starts, then Newton steps on phi(q) = 0;
-    angles wrapped to [-pi, pi)."""
+    energy: L-BFGS-B from eight starts drawn in ``starts`` (lower, upper),
+    within ``limits`` (per coordinate, None for unbounded), then Newton
+    steps on phi(q) = 0; the coordinates flagged in ``angles`` wrapped to
+    [-pi, pi)."""
     from scipy.optimize import minimize
 
-    lower, upper = system.sampling_bounds()
+    data = model.createData()
     rng = np.random.default_rng(0)
     best, best_value = None, np.inf
-    bounds = [(None, None) if j.kind == "continuous" or not np.isfinite(j.lower) else (j.lower, j.upper)
-              for j in system.joints]
 
     def objective(q):
-        qp = system.to_pinocchio(q)
-        value = sign * pin.computePotentialEnergy(system.model, system.data, qp)
-        grad = sign * pin.computeGeneralizedGravity(system.model, system.data, qp)
+        qp = coordinates.to_pinocchio(q)
+        value = sign * pin.computePotentialEnergy(model, data, qp)
+        grad = sign * pin.computeGeneralizedGravity(model, data, qp)
         return value, grad
 
     for _ in range(8):
-        res = minimize(objective, rng.uniform(lower, upper), jac=True, method="L-BFGS-B", bounds=bounds)
+        res = minimize(objective, rng.uniform(*starts), jac=True, method="L-BFGS-B", bounds=limits)
         if res.fun < best_value - 1e-12:
             best, best_value = res.x, res.fun
-    best = _polish(system, best)
-    best = np.where(system.is_angle, system.wrap(best), best)
+    best = wrap_angles(_polish(model, data, coordinates, best), angles)
     best[np.abs(best) < 1e-9] = 0.0
     return best
 
 
-def _polish(system: System, q: np.ndarray) -> np.ndarray:
+def _polish(model: pin.Model, data: pin.Data, coordinates: Coordinates, q: np.ndarray) -> np.ndarray:
     """Newton steps on the gravity torque phi(q) = 0 (a few digits more than
     the optimizer gives)."""
     for _ in range(20):
-        qp = system.to_pinocchio(q)
-        phi = pin.computeGeneralizedGravity(system.model, system.data, qp)
+        qp = coordinates.to_pinocchio(q)
+        phi = pin.computeGeneralizedGravity(model, data, qp)
         if np.max(np.abs(phi)) < 1e-13:
             break
-        jac = pin.computeGeneralizedGravityDerivatives(system.model, system.data, qp)
+        jac = pin.computeGeneralizedGravityDerivatives(model, data, qp)
         q = q - np.linalg.lstsq(jac, phi, rcond=None)[0]
     return q
-
-
-def passive_rest(system: System, active: np.ndarray) -> np.ndarray:
-    """The configuration of lowest potential energy with the active joints
-    held at ``active``: where the passive joints hang (several starts)."""
-    from scipy.optimize import minimize
-
-    p = system.passive_index
-    q = np.zeros(system.n)
-    q[system.active_index] = active
-
-    def potential(x):
-        q[p] = x
-        qp = system.to_pinocchio(q)
-        gravity = pin.computeGeneralizedGravity(system.model, system.data, qp)[p]
-        return pin.computePotentialEnergy(system.model, system.data, qp), gravity
-
-    lower, upper = system.sampling_bounds()
-    starts = np.random.default_rng(0).uniform(lower[p], upper[p], (6, len(p)))
-    best = min((minimize(potential, start, jac=True) for start in starts), key=lambda r: r.fun)
-    q[p] = best.x
-    return q.copy()

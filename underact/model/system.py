@@ -25,7 +25,7 @@ from .coordinates import Coordinates, wrap_angles
 from .dynamics import Blocks, PartitionedDynamics
 from .equilibria import potential_extremum
 from .inertias import check_inertias
-from .joints import JointInfo, joint_info, joint_kinds
+from .joints import joint_info, joint_kinds
 from .resources import default_package_dirs
 from .urdf import build_model, read_urdf
 
@@ -372,14 +372,19 @@ class System:
         [-pi, pi). For the paper's Acrobot: (pi/2, 0).
         """
         if self._upright is None:
-            self._upright = potential_extremum(self, sign=-1.0)
+            self._upright = self._potential_extremum(sign=-1.0)
         return self._upright.copy()
 
     def hanging_configuration(self) -> np.ndarray:
         """The configuration of lowest potential energy (at rest, hanging)."""
         if self._hanging is None:
-            self._hanging = potential_extremum(self, sign=+1.0)
+            self._hanging = self._potential_extremum(sign=+1.0)
         return self._hanging.copy()
+
+    def _potential_extremum(self, sign: float) -> np.ndarray:
+        limits = [(None, None) if j.kind == "continuous" or not np.isfinite(j.lower) else (j.lower, j.upper)
+                  for j in self.joints]
+        return potential_extremum(self.model, self.coordinates, self.sampling_bounds(), limits, self.is_angle, sign)
 
     def sampling_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Ranges to sample each coordinate over: the URDF limits, or

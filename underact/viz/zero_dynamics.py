@@ -169,9 +169,10 @@ def _mark_equilibrium(ax, eq, i: int, j: int, angles, wrap_lower: float, color: 
     copies = [point]
     if angles[0] and np.isclose(point[0], wrap_lower):
         copies.append(point + [2 * np.pi, 0.0])  # the same point on the cylinder's right edge
+    label = f"{eq.label} at ({', '.join(map(_angle_text, eq.state))})"
     for n, (x, y) in enumerate(copies):
         ax.plot(x, y, _EQUILIBRIUM_MARKERS[key], ms=10, mew=1.5, mec=color if key == "center" else "k",
-                mfc="w" if key == "center" else color, zorder=5, label=None if n else f"{eq.label} at ({', '.join(map(_angle_text, eq.state))})")
+                mfc="w" if key == "center" else color, zorder=5, label=None if n else label)
 
 
 def _angle_text(value: float) -> str:

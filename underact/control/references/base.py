@@ -35,7 +35,8 @@ class Reference(ABC):
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The desired position, velocity and acceleration of the output."""
 
-    def evaluate(self, t: float, q: np.ndarray, v: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def evaluate(self, t: float, q: np.ndarray, v: np.ndarray,
+                 M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The same as the call, given the mass matrix at ``q`` that the
         controller has already computed (one (n, n) or a stack (N, n, n)).
 
@@ -61,7 +62,7 @@ class Reference(ABC):
                                  f"expected {' or '.join(map(str, dict.fromkeys(shapes)))}")
         return parts
 
-    def reset(self) -> None:
+    def reset(self) -> None:  # noqa: B027 (a hook: most references keep no state)
         """Forget internal state (none by default)."""
 
 

@@ -9,7 +9,6 @@ from ..._checks import finite_number, finite_vector
 from ..._kernels.references import EnergyShapingLaw, gravity_ratio_of, locked_velocity_of
 from ...exceptions import InputError
 from ...model.batch import BatchDynamics
-from ...model.equilibria import passive_rest
 from ...model.scales import natural_frequency
 from ...model.system import System, check_system
 from ..base import as_gain, checked_states
@@ -96,7 +95,7 @@ class EnergyShapingReference(Reference):
             center, system.n_active, "center")
         self.w0 = natural_frequency(system)
         self.goal_energy = system.potential_energy(goal)
-        self.pumping_configuration = passive_rest(system, self.center)
+        self.pumping_configuration = _passive_rest(system, self.center)
         self.energy_range = self.goal_energy - system.potential_energy(self.pumping_configuration)
         if not self.energy_range > 1e-9 * max(1.0, abs(self.goal_energy)):
             raise InputError(
@@ -218,3 +217,23 @@ class EnergyShapingReference(Reference):
                 f"center={self.center.tolist()}, nudge={self.nudge:g})")
 
 
+def _passive_rest(system: System, active: np.ndarray) -> np.ndarray:
+    """The configuration of lowest potential energy with the active joints
+    held at ``active``: where the passive joints hang (several starts)."""
+    from scipy.optimize import minimize
+
+    p = system.passive_index
+    q = np.zeros(system.n)
+    q[system.active_index] = active
+
+    def potential(x):
+        q[p] = x
+        qp = system.to_pinocchio(q)
+        gravity = pin.computeGeneralizedGravity(system.model, system.data, qp)[p]
+        return pin.computePotentialEnergy(system.model, system.data, qp), gravity
+
+    lower, upper = system.sampling_bounds()
+    starts = np.random.default_rng(0).uniform(lower[p], upper[p], (6, len(p)))
+    best = min((minimize(potential, start, jac=True) for start in starts), key=lambda r: r.fun)
+    q[p] = best.x
+    return q.copy()
