@@ -44,6 +44,18 @@ def test_info_reports_partition_and_coupling():
     assert "strong inertial coupling holds" in done.stdout and "0.75" in done.stdout
 
 
+def test_info_takes_a_bundled_name_and_fits_its_columns_to_long_names(tmp_path):
+    done = underact("info", "gymnast")
+    assert done.returncode == 0 and re.search(r"hands\s+continuous\s+passive", done.stdout)
+    long = tmp_path / "long.urdf"
+    long.write_text((URDF / "acrobot.urdf").read_text().replace('"shoulder"', '"shoulder_pan_joint_of_the_arm"'))
+    table = underact("info", long).stdout.splitlines()
+    header = next(line for line in table if line.startswith("joint"))
+    row = next(line for line in table if line.startswith("shoulder_pan_joint_of_the_arm"))
+    assert row.index("continuous") == header.index("type")  # the columns stay aligned
+    assert "friction" in header
+
+
 @pytest.mark.slow
 def test_readme_main_job_writes_plot(tmp_path):
     readme = (ROOT / "README.md").read_text()

@@ -314,3 +314,87 @@ def test_a_mass_matrix_singular_at_one_configuration_only_loads(tmp_path):
     system = ua.load(path)
     assert np.linalg.eigvalsh(system.dynamics([0.0, 0.0], [0.0, 0.0]).M)[0] < 1e-9
     assert np.linalg.eigvalsh(system.dynamics([0.0, 0.5], [0.0, 0.0]).M)[0] > 0.2
+
+
+# -- third-party URDFs as they are published ----------------------------------
+
+#: A double pendulum written as dfki's RealAIGym files are: a fixed joint from a
+#: ``world`` link the file never defines (Drake's implicit world), meshes at
+#: relative paths, a massless fixed link, <dynamics friction>, and an old-style
+#: transmission with a ``type`` attribute and no hardwareInterface.
+PUBLISHED = """<robot name="published">
+  <joint name="base_weld" type="fixed"><parent link="world"/><child link="base_link"/></joint>
+  <link name="base_link">
+    <inertial><origin xyz="-0.02 0 -0.02" rpy="0 0 0"/><mass value="1.08"/>
+      <inertia ixx="0.005" ixy="0" ixz="-0.0004" iyy="0.0018" iyz="0" izz="0.005"/></inertial>
+    <visual><geometry><mesh filename="./meshes/base_link.obj"/></geometry></visual>
+  </link>
+  <link name="Link1">
+    <inertial><origin xyz="0 0 -0.2"/><mass value="0.52"/>
+      <inertia ixx="0.011" ixy="0.0" ixz="0.0" iyy="0.011" iyz="0.0" izz="0.011"/></inertial>
+    <visual><geometry><mesh filename="./meshes/Link1.obj"/></geometry></visual>
+  </link>
+  <joint name="Joint1" type="revolute">
+    <origin xyz="0.0342 0 0" rpy="0 0 0"/><parent link="base_link"/><child link="Link1"/><axis xyz="1 0 0"/>
+    <limit lower="-3.1415926" upper="3.1415926" effort="10.0" velocity="20"/>
+    <dynamics damping="0.001" friction="0.16"/>
+  </joint>
+  <link name="Link2">
+    <inertial><origin xyz="0 0 0.2557"/><mass value="0.63"/>
+      <inertia ixx="0.01" ixy="0.0" ixz="0.0" iyy="0.01" iyz="0.0" izz="0.01"/></inertial>
+    <visual><geometry><mesh filename="./meshes/Link2.obj"/></geometry></visual>
+  </link>
+  <joint name="Joint2" type="revolute">
+    <origin xyz="0.0522 0 -0.2" rpy="-3.1416 0 0"/><parent link="Link1"/><child link="Link2"/><axis xyz="1 0 0"/>
+    <limit lower="-3.1415926" upper="3.1415926" effort="10.0" velocity="20"/>
+    <dynamics damping="0.001" friction="0.12"/>
+  </joint>
+  <link name="Weight">
+    <inertial><origin xyz="0.01 0 0"/><mass value="0"/>
+      <inertia ixx="0.0" ixy="0.0" ixz="0.0" iyy="0.0" iyz="0.0" izz="0.0"/></inertial>
+  </link>
+  <joint name="Weight" type="fixed"><origin xyz="0.0 0 0.0" rpy="0 0 0"/><parent link="Link2"/>
+    <child link="Weight"/><axis xyz="0 0 0"/></joint>
+  <transmission type="SimpleTransmission" name="elbow_trans">
+    <actuator name="Joint2"/><joint name="Joint2"/><mechanicalReduction>1</mechanicalReduction>
+  </transmission>
+</robot>"""
+
+
+def test_a_published_urdf_with_an_implicit_world_loads_as_drake_reads_it(tmp_path, rng, capfd):
+    published = tmp_path / "published.urdf"
+    published.write_text(PUBLISHED)
+    explicit = tmp_path / "explicit.urdf"
+    explicit.write_text(PUBLISHED.replace('<robot name="published">', '<robot name="published"><link name="world"/>'))
+    system = ua.load(published, gravity=9.81)
+    assert system.passive_joints == ("Joint1",) and system.active_joints == ("Joint2",)
+    assert [joint.friction for joint in system.joints] == [0.16, 0.12]
+    assert [joint.damping for joint in system.joints] == [0.001, 0.001]
+    assert capfd.readouterr().err == ""  # urdfdom's complaints never reach the user
+    reference = ua.load(explicit, gravity=9.81)
+    for q, v in zip(rng.uniform(-3, 3, (5, 2)), rng.uniform(-3, 3, (5, 2))):
+        ours, theirs = system.dynamics(q, v), reference.dynamics(q, v)
+        for term in ("M", "h", "phi"):
+            np.testing.assert_array_equal(getattr(ours, term), getattr(theirs, term))
+
+
+def test_relative_mesh_paths_resolve_against_the_urdf_folder(tmp_path):
+    from underact.model.urdf import read_urdf, resolve_meshes
+
+    (tmp_path / "robot" / "meshes").mkdir(parents=True)
+    for name in ("base_link", "Link1"):
+        (tmp_path / "robot" / "meshes" / f"{name}.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    path = tmp_path / "robot" / "published.urdf"
+    path.write_text(PUBLISHED)
+    report = resolve_meshes(read_urdf(path), [])
+    assert report.missing == (("Link2", str(tmp_path / "robot" / "meshes" / "Link2.obj")),)
+    assert str(tmp_path / "robot" / "meshes" / "Link1.obj") in report.text and report.outside == ()
+
+
+def test_urdfdom_errors_are_ours_naming_the_file(tmp_path, capfd):
+    broken = tmp_path / "cyclic.urdf"
+    broken.write_text(PUBLISHED.replace('<parent link="Link1"/><child link="Link2"/>',
+                                        '<parent link="Link1"/><child link="base_link"/>'))
+    with pytest.raises(ua.ModelError, match="cyclic.urdf"):
+        ua.load(broken)
+    assert capfd.readouterr().err == ""

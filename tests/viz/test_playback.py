@@ -25,7 +25,7 @@ from PIL import Image
 import underact as ua
 from support import URDF
 from underact.apps.cli import main
-from underact.exceptions import InputError, ModelError
+from underact.exceptions import InputError
 from underact.viz import playback
 from underact.viz.playback import export_html, play
 
@@ -535,11 +535,37 @@ def test_unwritable_output_is_named(acrobot, tmp_path):
         export_html(acrobot, two_modes(acrobot), tmp_path)  # a folder
 
 
-def test_missing_mesh_is_named(tmp_path):
+def test_a_missing_mesh_is_named_and_its_link_drawn_as_a_rod(tmp_path):
     broken = tmp_path / "broken.urdf"
     broken.write_text(DOUBLE_PENDULUM.read_text().replace("meshes/link2.stl", "meshes/nowhere.stl"))
-    pendulum = ua.load(broken, passive=["joint1"], package_dirs=[SHARE])
-    with pytest.raises(ModelError, match=r"nowhere\.stl.*not found"):
+    pendulum = ua.load(broken, passive=["joint1"])
+    with pytest.warns(ua.UnderactWarning, match=r"nowhere\.stl of link 'link2' not found.*drawn as a rod"):
+        page = export_html(pendulum, two_modes(pendulum), tmp_path / "x.html")
+    drawn = objects(page_commands(page))
+    assert "/meshcat/underact/robot/joint1/link1_0" in drawn  # the meshes that exist
+    assert drawn["/meshcat/underact/robot/joint2/rod-tip"]["geometries"][0]["type"] == "CylinderGeometry"
+    assert not any(path.startswith("/meshcat/underact/robot/joint2/link2") for path in drawn)
+
+
+def test_example_robot_data_meshes_need_no_package_dir(tmp_path):
+    pendulum = ua.load(DOUBLE_PENDULUM, passive=["joint1"])  # no package_dirs
+    page = export_html(pendulum, two_modes(pendulum), tmp_path / "dp.html")
+    meshes = [obj for obj in objects(page_commands(page)).values()
+              if obj["geometries"][0]["type"] == "_meshfile_geometry"]
+    assert len(meshes) == 3
+
+
+def test_a_mesh_outside_the_urdf_folder_is_warned_about(tmp_path):
+    elsewhere = tmp_path / "elsewhere" / "link2.stl"
+    elsewhere.parent.mkdir()
+    elsewhere.write_bytes((DOUBLE_PENDULUM.parents[1] / "meshes" / "link2.stl").read_bytes())
+    moved = tmp_path / "robot" / "moved.urdf"
+    moved.parent.mkdir()
+    moved.write_text(DOUBLE_PENDULUM.read_text().replace("package://example-robot-data/robots/"
+                                                         "double_pendulum_description/meshes/link2.stl",
+                                                         "../elsewhere/link2.stl"))
+    pendulum = ua.load(moved, passive=["joint1"])
+    with pytest.warns(ua.UnderactWarning, match="outside the URDF's folder"):
         export_html(pendulum, two_modes(pendulum), tmp_path / "x.html")
 
 

@@ -13,6 +13,8 @@ from __future__ import annotations
 import json
 import os
 import platform
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -203,9 +205,24 @@ def drake_rows(quick: bool) -> list[Row]:
             Row("drake", "acrobot", f"Simulator swing-up, {runs} runs x 10 s one by one, wall time", wall, "s")]
 
 
+def import_rows(quick: bool) -> list[Row]:
+    """``import underact`` against ``import pinocchio, numpy, scipy.linalg``,
+    each the median wall time of fresh interpreters (target: at most 1.5x)."""
+    def seconds(statement: str) -> float:
+        code = f"import time; t = time.perf_counter(); {statement}; print(time.perf_counter() - t)"
+        return float(np.median([float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                                     check=True).stdout) for _ in range(3 if quick else 9)]))
+
+    base = seconds("import pinocchio, numpy, scipy.linalg")
+    ours = seconds("import underact")
+    return [Row("import", "-", "import pinocchio, numpy, scipy.linalg", base, "s"),
+            Row("import", "-", "import underact", ours, "s", base, ours / base)]
+
+
 def run_benchmarks(quick: bool = False) -> dict:
     """Every row, and the machine they ran on."""
-    rows = latency_rows(quick) + simulation_rows(quick) + batch_rows(quick) + drake_rows(quick)
+    rows = (import_rows(quick) + latency_rows(quick) + simulation_rows(quick) + batch_rows(quick)
+            + drake_rows(quick))
     return {"machine": machine_description(), "quick": quick, "rows": [asdict(r) for r in rows]}
 
 

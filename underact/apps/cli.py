@@ -113,11 +113,14 @@ def run_info(args) -> int:
 
     system = _load(args)
     print(system)
-    print(f"{'joint':<16}{'type':<12}{'role':<9}{'range [rad or m]':<24}damping")
+    rows = [("joint", "type", "role", "range [rad or m]", "damping", "friction")]
     for joint in system.joints:
         span = "unbounded" if not np.isfinite(joint.lower) else f"{joint.lower:+.3f} .. {joint.upper:+.3f}"
-        role = "passive" if joint.passive else "active"
-        print(f"{joint.name:<16}{joint.kind:<12}{role:<9}{span:<24}{joint.damping:g}")
+        rows.append((joint.name, joint.kind, "passive" if joint.passive else "active", span, f"{joint.damping:g}",
+                     f"{joint.friction:g}"))
+    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
+    for row in rows:
+        print("  ".join(cell.ljust(width) for cell, width in zip(row, widths)).rstrip())
     print(inertial_coupling(system))
     print(f"upright configuration: {np.round(system.upright_configuration(), 6).tolist()}")
     return 0
@@ -133,6 +136,10 @@ def run_swingup(args) -> int:
         if path:
             writable_path(path, suffixes)
     system = _load(args)
+    if args.html:
+        from ..viz.playback import check_visuals
+
+        check_visuals(system)  # a missing mesh is said now, not after the run
     controller = swing_up(system, method=args.method, torque_limit=args.torque_limit, **_gains(args))
     q0 = system.hanging_configuration() + args.offset
     trajectory = simulate(system, controller, q0, np.zeros(system.n), duration=args.duration,

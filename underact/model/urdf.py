@@ -30,7 +30,7 @@ import pinocchio as pin
 
 from ..exceptions import ModelError
 
-__all__ = ["UrdfDocument", "read_urdf", "build_model", "resolve_meshes", "MeshReport"]
+__all__ = ["UrdfDocument", "read_urdf", "build_model", "resolve_meshes", "MeshReport", "build_visual_model"]
 
 #: The link Drake and others treat as defined even when a file does not define it.
 WORLD = "world"
@@ -150,6 +150,20 @@ def resolve_meshes(document: UrdfDocument, package_dirs: Sequence[str | Path]) -
             if not any(found.resolve().is_relative_to(root) for root in roots):
                 outside.append(found)
     return MeshReport(ET.tostring(robot, encoding="unicode"), tuple(missing), tuple(dict.fromkeys(outside)))
+
+
+def build_visual_model(model: pin.Model, text: str, package_dirs: Sequence[str | Path],
+                       source: str | Path) -> pin.GeometryModel:
+    """The visual geometry of a URDF text (from :func:`resolve_meshes`),
+    urdfdom's stderr captured; :class:`ModelError` names ``source``."""
+    with _captured_stderr() as captured:
+        try:
+            return pin.buildGeomFromUrdfString(model, text, pin.GeometryType.VISUAL,
+                                               package_dirs=[str(p) for p in package_dirs])
+        except (RuntimeError, ValueError) as err:
+            failure = err
+    detail = " ".join(captured.text.split()) or " ".join(str(failure).split())
+    raise ModelError(f"{source}: cannot load the visual geometry: {detail}")
 
 
 def _mesh_file(written: str, package_dirs: Sequence[str | Path]) -> Path | None:

@@ -29,8 +29,8 @@ from __future__ import annotations
 
 import html
 import json
-import re
 import time
+import warnings
 from base64 import b64encode
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,11 +43,12 @@ import umsgpack
 from meshcat.animation import Animation
 
 from .._checks import check_vector, positive_number
-from ..exceptions import InputError, ModelError
+from ..exceptions import InputError, ModelError, UnderactWarning
 from ..model.system import System, check_system
+from ..model.urdf import MeshReport, build_visual_model, read_urdf, resolve_meshes
 from ..simulation.trajectory import Trajectory
 
-__all__ = ["play", "export_html"]
+__all__ = ["play", "export_html", "check_visuals"]
 
 _ROOT = "underact"
 
@@ -71,10 +72,6 @@ _MAX_ELEVATION = np.radians(75.0)
 
 _VIEWER_JS = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
 _MESH_FORMATS = (".stl", ".obj", ".dae")
-_MISSING_MESH = (
-    re.compile(r"Mesh (\S+) could not be found"),  # unresolved package:// or relative path
-    re.compile(r'Unable to open file "([^"]+)"'),  # absolute path that does not exist
-)
 
 # meshcat's cylinders stand along y (three.js), URDF ones along z.
 _Y_TO_Z = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
@@ -128,7 +125,7 @@ def play(
     speed = positive_number(speed, "speed")
     times, frames, modes = _resample(system, trajectory, positive_number(fps, "fps"))
     ghost = _check_ghost(system, ghost)
-    scene = _Scene(system, _unique(modes))  # may refuse a mesh: before any viewer starts
+    scene = _Scene(system, _unique(modes))  # may refuse a mesh format: before any viewer starts
     if viewer is None:
         viewer = _shared_viewer()
         viewer.wait()  # frames sent before a browser connects are never seen
@@ -241,7 +238,9 @@ class _Scene:
         self.model = system.model
         self.data = system.model.createData()
         self.reach = _reach(system)
-        self.bodies = _visual_bodies(system) or _skeleton_bodies(system, self.reach)
+        visuals, bare = _visual_bodies(system)
+        self.bodies = visuals + _skeleton_bodies(system, self.reach, bare) if visuals else \
+            _skeleton_bodies(system, self.reach)
         self.bodies += _joint_markers(system, self.reach)
         self.view = _View.of(system, self.reach)
 
@@ -390,16 +389,47 @@ def _reach(system: System) -> float:
 # -- what is drawn -----------------------------------------------------
 
 
-def _visual_bodies(system: System) -> list[_Body]:
-    """The URDF's visuals; none for a model built in code or without any."""
-    if system.urdf_path is None:
-        return []
-    try:
-        visuals = pin.buildGeomFromUrdf(system.model, str(system.urdf_path), pin.GeometryType.VISUAL,
-                                        package_dirs=system.package_dirs)
-    except ValueError as err:
-        raise ModelError(_mesh_error(system, str(err))) from None
-    return [_visual_body(visual, system.urdf_path) for visual in visuals.geometryObjects]
+def check_visuals(system: System) -> MeshReport | None:
+    """Find the meshes of a system's URDF visuals before anything is drawn
+    (a command checks this before a long run, so nothing fails after it).
+
+    A missing mesh is warned about with its path (the link is drawn as a
+    rod); so is a mesh outside the URDF's folder and the package folders,
+    whose file an exported page inlines.
+
+    Parameters
+    ----------
+    system
+        The system; one built in code (no URDF) has nothing to check.
+
+    Returns
+    -------
+    MeshReport or None
+        What was found (None without a URDF).
+    """
+    if check_system(system).urdf_path is None:
+        return None
+    report = resolve_meshes(read_urdf(system.urdf_path), system.package_dirs)
+    for link, mesh in report.missing:
+        warnings.warn(f"{system.urdf_path}: mesh {mesh} of link {link!r} not found (package:// paths are looked "
+                      f"up in {system.package_dirs}); the link is drawn as a rod", UnderactWarning, stacklevel=3)
+    for mesh in report.outside:
+        warnings.warn(f"{system.urdf_path}: mesh {mesh} lies outside the URDF's folder and the package folders; "
+                      "an exported page carries its whole file", UnderactWarning, stacklevel=3)
+    return report
+
+
+def _visual_bodies(system: System) -> tuple[list[_Body], set[int]]:
+    """The URDF's visuals (none for a model built in code or without any),
+    and the joints whose links lost theirs to a missing mesh."""
+    report = check_visuals(system)
+    if report is None:
+        return [], set()
+    visuals = build_visual_model(system.model, report.text, system.package_dirs, system.urdf_path)
+    model = system.model
+    bare = {model.frames[model.getFrameId(link)].parentJoint for link, _ in report.missing
+            if model.existFrame(link)}
+    return [_visual_body(visual, system.urdf_path) for visual in visuals.geometryObjects], bare
 
 
 def _visual_body(visual: pin.GeometryObject, urdf: Path) -> _Body:
@@ -429,20 +459,12 @@ def _shape(visual: pin.GeometryObject, urdf: Path) -> tuple[mg.Geometry, np.ndar
     )
 
 
-def _mesh_error(system: System, message: str) -> str:
-    for pattern in _MISSING_MESH:
-        match = pattern.search(message)
-        if match:
-            return (f"{system.urdf_path}: mesh file {match.group(1)} not found "
-                    f"(package:// paths are looked up in package_dirs = {system.package_dirs})")
-    return f"{system.urdf_path}: cannot load the visual geometry: {' '.join(message.split())}"
-
-
-def _skeleton_bodies(system: System, reach: float) -> list[_Body]:
-    """The drawing from the kinematic tree, for a model without visuals."""
+def _skeleton_bodies(system: System, reach: float, joints: set[int] | None = None) -> list[_Body]:
+    """The drawing from the kinematic tree, for a model without visuals (or
+    for the links of ``joints`` only)."""
     model = system.model
     bodies = []
-    for j in range(1, model.njoints):
+    for j in range(1, model.njoints) if joints is None else sorted(joints - {0}):
         children = [c for c in range(j + 1, model.njoints) if model.parents[c] == j]
         ends = [(f"rod-{model.names[c]}", model.jointPlacements[c].translation) for c in children]
         lever = model.inertias[j].lever
