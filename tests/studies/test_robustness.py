@@ -162,19 +162,21 @@ def test_an_interrupted_job_keeps_its_finished_items_and_resumes(tmp_path):
             raise KeyboardInterrupt
         return {"value": item.key}
 
-    with pytest.raises(KeyboardInterrupt):
-        run_all(items, SerialExecutor(), Journal(path, {"job": "test"}), function=interrupted)
-    assert Journal(path, {"job": "test"}).done == {"item0": {"value": "item0"}, "item1": {"value": "item1"}}
+    with pytest.raises(KeyboardInterrupt), Journal(path, {"job": "test"}) as journal:
+        run_all(items, SerialExecutor(), journal, function=interrupted)
+    with Journal(path, {"job": "test"}) as journal:
+        assert journal.done == {"item0": {"value": "item0"}, "item1": {"value": "item1"}}
     computed = []
 
     def resumed(item):
         computed.append(item.key)
         return {"value": item.key}
 
-    results = run_all(items, SerialExecutor(), Journal(path, {"job": "test"}), function=resumed)
+    with Journal(path, {"job": "test"}) as journal:
+        results = run_all(items, SerialExecutor(), journal, function=resumed)
     assert computed == ["item2", "item3", "item4"]
     assert results == [{"value": f"item{i}"} for i in range(5)]
-    with pytest.raises(InputError, match="different job"):
+    with pytest.raises(InputError, match=f"{path} holds the results of another job"):
         Journal(path, {"job": "another"})
 
 

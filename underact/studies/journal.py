@@ -2,54 +2,152 @@
 
 from __future__ import annotations
 
+import fcntl
 import json
+import os
+import warnings
 from collections.abc import Mapping
+from contextlib import AbstractContextManager, nullcontext
 from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import InputError
+from ..exceptions import InputError, UnderactWarning
 
-__all__ = ["Journal", "jsonable"]
+__all__ = ["Journal", "open_journal", "jsonable"]
 
 
 class Journal:
     """Finished results of one job as JSON lines: a header describing the job,
     then ``{"key": ..., "result": ...}`` per finished work item.
 
-    Opening an existing file resumes it: its results are in :attr:`done`.
-    A file written for another job (different header) is refused.
+    Opening an existing file resumes it: its results are in :attr:`done`. A
+    file written for another job (a different header) is refused by name; a
+    damaged line (cut short, not UTF-8, not an entry) is skipped and reported
+    in a warning, and its item runs again. One process writes a journal at a
+    time: a second job opening it while the first runs is refused. Each
+    entry is appended as one whole line. Use it as a context manager (or
+    call :meth:`close`) to release the file.
+
+    Parameters
+    ----------
+    path
+        The ``.jsonl`` file (its folder is made when missing).
+    header
+        What identifies the job (JSON-able): the system, the controller,
+        the settings.
     """
 
     def __init__(self, path: str | Path, header: Mapping) -> None:
         self.path = Path(path)
         self.header = jsonable(dict(header))
         self.done: dict[str, object] = {}
-        if self.path.exists() and self.path.stat().st_size > 0:
-            self._read()
-        else:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._append({"header": self.header})
+        self._fd = -1
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND, 0o666)
+        try:
+            self._lock()
+            if os.fstat(self._fd).st_size > 0:
+                self._read()
+            else:
+                self._append({"header": self.header})
+        except BaseException:
+            self.close()
+            raise
+
+    def _lock(self) -> None:
+        try:
+            fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise InputError(f"journal {self.path} is being written by another job that is still running; "
+                             "wait for it to finish, or choose another file") from None
 
     def _read(self) -> None:
-        lines = self.path.read_text().splitlines()
-        if json.loads(lines[0]).get("header") != self.header:
-            raise InputError(f"{self.path} holds results of a different job; remove it or choose "
-                             "another file")
-        for line in lines[1:]:
-            try:
-                entry = json.loads(line)
-            except json.JSONDecodeError:
-                continue  # a line cut short by an interruption
-            self.done[entry["key"]] = entry["result"]
+        lines = self.path.read_bytes().split(b"\n")
+        if lines[-1]:  # the last line was cut short: the next entry starts on a line of its own
+            os.write(self._fd, b"\n")
+        try:
+            header = json.loads(lines[0].decode("utf-8")).get("header")
+        except (UnicodeDecodeError, ValueError, AttributeError):
+            header = None
+        if header is None:
+            raise InputError(f"{self.path} is not a journal (its first line is not a job header); remove it "
+                             "or choose another file")
+        if header != self.header:
+            raise InputError(f"{self.path} holds the results of another job; remove it or choose another file")
+        damaged = []
+        for number, line in enumerate(lines[1:], start=2):
+            if not line:
+                continue
+            entry = _entry(line)
+            if entry is None:
+                damaged.append(number)
+            else:
+                self.done[entry["key"]] = entry["result"]
+        if damaged:
+            warnings.warn(f"{self.path}: skipped {len(damaged)} damaged line(s) {damaged[:10]}; "
+                          "their items run again", UnderactWarning, stacklevel=3)
 
     def record(self, key: str, result) -> None:
+        """Keep the result of the finished item ``key``, in memory and on disk.
+
+        Parameters
+        ----------
+        key
+            The work item's key.
+        result
+            Its result (JSON-able).
+        """
         self.done[key] = result
         self._append({"key": key, "result": result})
 
     def _append(self, entry: Mapping) -> None:
-        with self.path.open("a") as handle:
-            handle.write(json.dumps(entry) + "\n")
+        os.write(self._fd, (json.dumps(entry) + "\n").encode("utf-8"))  # one write: one whole line
+
+    def close(self) -> None:
+        """Release the file (another job may open it then)."""
+        if self._fd >= 0:
+            os.close(self._fd)
+            self._fd = -1
+
+    def __enter__(self) -> Journal:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        self.close()
+
+
+def open_journal(path: str | Path | None, header: Mapping) -> AbstractContextManager[Journal | None]:
+    """The :class:`Journal` at ``path`` as a context manager, or one that
+    gives None when ``path`` is None (a job without a journal).
+
+    Parameters
+    ----------
+    path
+        The journal file, or None.
+    header
+        What identifies the job.
+
+    Returns
+    -------
+    context manager
+        Entering it gives the journal (or None); leaving it releases the file.
+    """
+    return nullcontext(None) if path is None else Journal(path, header)
+
+
+def _entry(line: bytes) -> dict | None:
+    """A journal entry ``{"key": str, "result": ...}``, or None for a damaged line."""
+    try:
+        entry = json.loads(line.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError):
+        return None
+    if not isinstance(entry, dict) or not isinstance(entry.get("key"), str) or "result" not in entry:
+        return None
+    return entry
 
 
 def jsonable(obj):

@@ -1,0 +1,84 @@
+"""The job journal: one writer at a time, whole lines, damaged lines skipped
+and reported, another job's journal refused by name."""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import subprocess
+import sys
+
+import pytest
+
+import underact as ua
+from underact.studies.journal import Journal
+
+HEADER = {"job": "test", "settings": [1, 2]}
+
+
+def _hold(path, ready, release):
+    with Journal(path, HEADER) as journal:
+        journal.record("first", {"value": 1})
+        ready.set()
+        release.wait(30)
+        journal.record("second", {"value": 2})
+
+
+def test_a_second_process_is_refused_while_the_first_writes_and_nothing_is_lost(tmp_path):
+    path = tmp_path / "runs.jsonl"
+    context = multiprocessing.get_context("spawn")
+    ready, release = context.Event(), context.Event()
+    writer = context.Process(target=_hold, args=(path, ready, release))
+    writer.start()
+    try:
+        assert ready.wait(60)
+        with pytest.raises(ua.InputError, match=f"journal {path} is being written by another job"):
+            Journal(path, HEADER)
+    finally:
+        release.set()
+        writer.join(60)
+    assert writer.exitcode == 0
+    with Journal(path, HEADER) as journal:
+        assert journal.done == {"first": {"value": 1}, "second": {"value": 2}}
+    assert [json.loads(line) for line in path.read_text().splitlines()][0] == {"header": HEADER}  # one header
+
+
+def test_damaged_lines_are_skipped_and_reported_and_the_rest_resumes(tmp_path):
+    path = tmp_path / "runs.jsonl"
+    with Journal(path, HEADER) as journal:
+        journal.record("a", 1)
+    with path.open("ab") as handle:
+        handle.write(b'{"key": "b", "result": 2}\n{"key": "c"}\n{"key": "d", "result": "\xff"}\n')
+        handle.write(b'{"key": "e", "result": 5}\n{"key": "f", "res')  # the last line cut short
+    with pytest.warns(ua.UnderactWarning, match=r"skipped 3 damaged line\(s\) \[4, 5, 7\]"):
+        with Journal(path, HEADER) as journal:
+            assert journal.done == {"a": 1, "b": 2, "e": 5}
+            journal.record("f", 6)  # lands on a line of its own, not glued to the cut one
+    with pytest.warns(ua.UnderactWarning), Journal(path, HEADER) as journal:
+        assert journal.done == {"a": 1, "b": 2, "e": 5, "f": 6}
+
+
+@pytest.mark.parametrize("first", [b"not json\n", b'{"key": "x", "result": 1}\n', b"\xff\xfe\n"])
+def test_a_file_that_is_not_a_journal_is_refused_by_name(tmp_path, first):
+    path = tmp_path / "runs.jsonl"
+    path.write_bytes(first)
+    with pytest.raises(ua.InputError, match=f"{path} is not a journal"):
+        Journal(path, HEADER)
+
+
+def test_another_jobs_journal_is_refused_by_name(tmp_path):
+    path = tmp_path / "runs.jsonl"
+    with Journal(path, HEADER):
+        pass
+    with pytest.raises(ua.InputError, match=f"{path} holds the results of another job"):
+        Journal(path, {"job": "other"})
+
+
+def test_the_cli_reports_a_damaged_journal_on_stderr_without_a_traceback(tmp_path):
+    out = tmp_path / "robustness-out"
+    out.mkdir()
+    (out / "runs.jsonl").write_bytes(b"\xff garbage\n")
+    done = subprocess.run([sys.executable, "-m", "underact.apps.cli", "robustness", "acrobot", "--duration", "0.1",
+                           "--effects", "mass", "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 1
+    assert "is not a journal" in done.stderr and "Traceback" not in done.stderr
