@@ -17,11 +17,11 @@ import underact
 
 PACKAGE = Path(underact.__file__).parent
 
-#: Lowest layer first; a module may import its own layer or lower ones.
-LAYERS = ("exceptions", "_checks", "_kernels", "model", "planning", "control", "analysis", "simulation",
-          "studies", "viz", "apps")
-#: exceptions and _checks share the bottom layer.
-RANK = {name: max(0, index - 1) for index, name in enumerate(LAYERS)}
+#: Lowest layer first; a module may import its own layer or lower ones. The
+#: error types, the argument checks and the file rules share the bottom one.
+LAYERS = (("exceptions", "_checks", "_files"), "_kernels", "model", "planning", "control", "analysis",
+          "simulation", "studies", "viz", "apps")
+RANK = {name: index for index, layer in enumerate(LAYERS) for name in ((layer,) if isinstance(layer, str) else layer)}
 
 
 def module_name(path: Path) -> str:
@@ -117,4 +117,4 @@ def test_the_checks_catch_what_they_are_for():
     """A cycle and an upward import, built by hand, are found."""
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
     assert layer("underact.model.system") < layer("underact.control.lqr")
-    assert layer("underact.exceptions") == layer("underact._checks") == 0
+    assert layer("underact.exceptions") == layer("underact._checks") == layer("underact._files") == 0

@@ -3,15 +3,12 @@ that names the argument."""
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
-
 import numpy as np
 
 from .exceptions import InputError
 
 __all__ = ["positive_number", "finite_number", "nonnegative_number", "positive_integer", "finite_array",
-           "finite_vector", "check_vector", "writable_path"]
+           "finite_vector", "check_vector"]
 
 
 def finite_number(value, label: str, kind: str = "a number") -> float:
@@ -96,21 +93,3 @@ def check_vector(x, size: int, label: str, hint: str = "") -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise InputError(f"{label} = {arr} is not finite")
     return arr
-
-
-def writable_path(path, suffixes: tuple[str, ...] = (), creates_folders: bool = False) -> Path:
-    """``path`` as a Path that can be written, checked before a long job so
-    its results are not lost at the end: one of ``suffixes`` (when given),
-    and a folder that exists and is writable (with ``creates_folders``, for
-    writers that make missing folders: the nearest existing one)."""
-    path = Path(path)
-    if suffixes and path.suffix.lower() not in suffixes:
-        raise InputError(f"cannot write {path}: use {', '.join(suffixes)}")
-    folder = path.parent
-    while creates_folders and not folder.exists() and folder != folder.parent:
-        folder = folder.parent
-    if not folder.is_dir():
-        raise InputError(f"cannot write {path}: folder {folder} does not exist")
-    if not os.access(folder, os.W_OK):
-        raise InputError(f"cannot write {path}: folder {folder} is not writable")
-    return path

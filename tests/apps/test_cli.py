@@ -93,12 +93,12 @@ def test_a_file_error_is_reported_by_name_without_a_traceback(tmp_path):
 
 def test_an_output_of_an_unknown_kind_is_refused_before_the_run(tmp_path):
     done = underact("swingup", URDF / "acrobot.urdf", "--duration", "100", "--plot", tmp_path / "run.jpg")
-    assert done.returncode == 1 and "use .png, .svg, .pdf" in done.stderr
+    assert done.returncode == 1 and "use .png, .svg or .pdf" in done.stderr
     assert "swing-up time" not in done.stdout
 
 
-def test_writable_path_accepts_folders_a_writer_creates(tmp_path):
-    from underact._checks import writable_path
+def test_output_path_accepts_folders_a_writer_creates(tmp_path):
+    from underact._files import output_path as writable_path
 
     assert writable_path(tmp_path / "new" / "deeper" / "gains.json", creates_folders=True).parent.name == "deeper"
     with pytest.raises(ua.InputError, match="folder .*new does not exist"):

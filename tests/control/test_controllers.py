@@ -246,10 +246,15 @@ def _csv_lines(acrobot, tmp_path) -> list[str]:
 
 
 @pytest.mark.parametrize("corrupt, message", [
-    (lambda lines: lines[:1], "has no samples"),
-    (lambda lines: [lines[0], lines[1], ",".join(lines[2].split(",")[:-2])], "row 3 has 6 columns, expected 8"),
-    (lambda lines: [lines[0], lines[1].replace(lines[1].split(",")[1], "x", 1)], "row 2: could not convert"),
+    (lambda lines: [lines[0], "# end: 0 rows"], "has no samples"),
+    (lambda lines: [lines[0], lines[1], ",".join(lines[2].split(",")[:-2]), "# end: 2 rows"],
+     "row 3 has 6 columns, expected 8"),
+    (lambda lines: [lines[0], lines[1].replace(lines[1].split(",")[1], "x", 1), "# end: 1 rows"],
+     "row 2: could not convert"),
+    (lambda lines: [lines[0], lines[1][:-1] + "yes", "# end: 1 rows"], "'saturated' must be 0 or 1, got 'yes'"),
     (lambda lines: [lines[0].replace("v:elbow", "w:elbow"), *lines[1:]], "is not that of Trajectory.save"),
+    (lambda lines: lines[:3], "cut short .after 2 rows"),
+    (lambda lines: [*lines[:3], lines[-1]], "says 4 rows, the file holds 2"),
 ])
 def test_a_corrupt_trajectory_csv_is_refused_by_row(acrobot, tmp_path, corrupt, message):
     path = tmp_path / "bad.csv"

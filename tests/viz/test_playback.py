@@ -602,5 +602,5 @@ def test_plot_arguments_are_checked(acrobot, tmp_path):
         save_figure(plot_time_history(run, acrobot), tmp_path / "a.png", dpi=-1)
     with pytest.raises(ua.InputError, match=r"joint must index the passive joints \['shoulder'\] \(0..0\), got 5"):
         plot_reference(ua.ArctanReference(acrobot, alpha=1.0), acrobot, joint=5)
-    with pytest.raises(ua.InputError, match="saved to a path"):
+    with pytest.raises(ua.InputError, match="a file to write must be a path"):
         run.save(5)

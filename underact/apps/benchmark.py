@@ -10,7 +10,6 @@ Pinocchio calls (CRBA and RNEA-based nonlinear effects) timed the same way.
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import subprocess
@@ -23,9 +22,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .._checks import writable_path
+from .._files import write_json as write_json_file
 from ..control import LQR, ArctanReference, CollocatedPFL, NonCollocatedPFL, Supervisor, swing_up
-from ..exceptions import InputError
 from ..model import models
 from ..model.batch import BatchDynamics
 from ..model.system import System, load
@@ -239,9 +237,18 @@ def format_table(result: dict) -> str:
 
 
 def write_json(result: dict, path: str | Path) -> Path:
-    path = writable_path(path)
-    try:
-        path.write_text(json.dumps(result, indent=2, allow_nan=True))
-    except OSError as err:
-        raise InputError(f"cannot write {path}: {err.strerror or err}") from None
-    return path
+    """Write a result of :func:`run_benchmarks` as JSON (atomically).
+
+    Parameters
+    ----------
+    result
+        The rows and the machine.
+    path
+        A ``.json`` file.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
+    return write_json_file(path, result, indent=2)

@@ -17,7 +17,8 @@ from importlib.metadata import version
 
 import numpy as np
 
-from .._checks import positive_number, writable_path
+from .._checks import positive_number
+from .._files import output_path, safe_name
 from ..exceptions import UnderactError
 
 __all__ = ["main", "build_parser"]
@@ -131,10 +132,7 @@ def run_swingup(args) -> int:
     from ..simulation.metrics import evaluate_swing_up
     from ..simulation.simulate import simulate
 
-    for path, suffixes in ((args.csv, (".csv", ".npz")), (args.plot, (".png", ".svg", ".pdf")),
-                           (args.html, ())):  # before the run, not after it
-        if path:
-            writable_path(path, suffixes)
+    _check_outputs(args)  # before the run, not after it
     system = _load(args)
     if args.html:
         from ..viz.playback import check_visuals
@@ -172,11 +170,28 @@ def run_swingup(args) -> int:
     return 0
 
 
+def _check_outputs(args) -> None:
+    """Each output a command will write, checked by the function its writer uses."""
+    if getattr(args, "csv", None):
+        from ..simulation.trajectory import SUFFIXES
+
+        output_path(args.csv, SUFFIXES)
+    if getattr(args, "plot", None):
+        from ..viz.plots import FIGURE_SUFFIXES
+
+        output_path(args.plot, FIGURE_SUFFIXES)
+    if getattr(args, "html", None):
+        from ..viz.playback import PAGE_SUFFIXES
+
+        output_path(args.html, PAGE_SUFFIXES)
+    if getattr(args, "json", None):
+        output_path(args.json, (".json",))
+
+
 def run_bench(args) -> int:
     from .benchmark import format_table, run_benchmarks, write_json
 
-    if args.json:
-        writable_path(args.json)
+    _check_outputs(args)
     result = run_benchmarks(quick=args.quick)
     print(format_table(result))
     if args.json:
@@ -188,8 +203,7 @@ def run_play(args) -> int:
     from ..simulation.trajectory import Trajectory
     from ..viz.playback import export_html, play
 
-    if args.html:
-        writable_path(args.html)
+    _check_outputs(args)
     positive_number(args.speed, "--speed")  # before the banner below
     system = _load(args)
     trajectory = Trajectory.load(args.trajectory)
@@ -239,7 +253,9 @@ def run_robustness(args) -> int:
     from ..viz.studies import plot_battery
 
     system = _load(args)
-    out = Path(args.out or f"robustness-{system.model.name}")
+    # the robot's name comes from the file: it names one folder here, never a path
+    out = Path(args.out or f"robustness-{safe_name(system.model.name)}")
+    output_path(out / "robustness.json", (".json",), creates_folders=True)
     with executor_from(args.workers, args.scheduler, preload=(runs.__name__,)) as executor:
         result = battery(system, method=args.method, torque_limit=args.torque_limit, gains=_gains(args),
                          effects=args.effects, repeats=args.repeats, duration=args.duration,
@@ -256,7 +272,7 @@ def run_tune(args) -> int:
     from ..studies.executors import executor_from
     from ..studies.tuning import tune
 
-    writable_path(args.out, creates_folders=True)
+    output_path(args.out, (".json",), creates_folders=True)
     system = _load(args)
     with executor_from(args.workers, args.scheduler, preload=(runs.__name__,)) as executor:
         result = tune(system, method=args.method, torque_limit=args.torque_limit, gains=_gains(args),

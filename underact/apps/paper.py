@@ -9,13 +9,13 @@ our choices, each with its reason, and the summary records them.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
+from .._files import write_json
 from ..analysis import (
     CollocatedZeroDynamics,
     NonCollocatedZeroDynamics,
@@ -162,7 +162,7 @@ def reproduce(out_dir: str | Path, quick: bool = False, settings: PaperSettings 
         fig, info = make(system, settings)
         info["file"] = save_figure(fig, out / f"{name}.{fmt}").name
         summary["figures"][name] = info
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_json(out / "summary.json", summary, indent=2)
     return summary
 
 

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import csv
-import os
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from .._files import atomic_write, check_size, output_path, read_limit
 from ..exceptions import InputError
 
 __all__ = ["Trajectory"]
@@ -33,6 +33,9 @@ class Trajectory:
     saturated: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
+        for name in ("t", "q", "v", "tau"):
+            if np.iscomplexobj(getattr(self, name)):  # numpy would drop the imaginary part with a warning only
+                raise InputError(f"trajectory {name} must be real numbers, got complex values")
         try:
             self.t = np.asarray(self.t, dtype=float)
             self.q = np.atleast_2d(np.asarray(self.q, dtype=float))
@@ -94,51 +97,103 @@ class Trajectory:
     # -- files -----------------------------------------------------------
 
     def save(self, path: str | Path) -> Path:
-        """Write to ``.csv`` (one column per signal, with a header) or ``.npz``."""
-        if not isinstance(path, (str, os.PathLike)):
-            raise InputError(f"a trajectory is saved to a path (str or Path), got {path!r}")
-        path = Path(path)
+        """Write to ``.csv`` (one column per signal, a header, and an end line
+        with the row count) or ``.npz``, atomically: a write that fails or is
+        interrupted leaves an older file at ``path`` as it was.
+
+        Parameters
+        ----------
+        path
+            The file; its suffix (``.csv`` or ``.npz``, any case) picks the format.
+
+        Returns
+        -------
+        pathlib.Path
+            ``path``.
+
+        Raises
+        ------
+        InputError
+            Another suffix, a folder, or a folder that cannot be written.
+        """
+        path = output_path(path, SUFFIXES)
         try:
-            if path.suffix == ".npz":
-                np.savez(path, t=self.t, q=self.q, v=self.v, tau=self.tau, mode=self.mode,
-                         saturated=self.saturated, joint_names=np.array(self.joint_names),
-                         active_joints=np.array(self.active_joints))
-            elif path.suffix == ".csv":
-                self._write_csv(path)
+            if path.suffix.lower() == ".npz":
+                with atomic_write(path, binary=True) as handle:
+                    np.savez(handle, t=self.t, q=self.q, v=self.v, tau=self.tau, mode=self.mode,
+                             saturated=self.saturated, joint_names=np.array(self.joint_names),
+                             active_joints=np.array(self.active_joints))
             else:
-                raise InputError(f"cannot save a trajectory as {path.name!r}: use .csv or .npz")
+                with atomic_write(path) as handle:
+                    self._write_csv(handle)
         except OSError as err:
-            raise InputError(f"cannot write trajectory to {path}: {err.strerror}") from None
+            raise InputError(f"cannot write trajectory to {path}: {err.strerror or err}") from None
         return path
 
-    def _write_csv(self, path: Path) -> None:
-        header = (["t"] + [f"q:{j}" for j in self.joint_names] + [f"v:{j}" for j in self.joint_names]
-                  + [f"tau:{j}" for j in self.active_joints] + ["mode", "saturated"])
-        with path.open("w", newline="") as handle:
-            writer = csv.writer(handle)
-            writer.writerow(header)
-            for i in range(len(self)):
-                writer.writerow([repr(float(self.t[i])), *map(repr, self.q[i].tolist()),
-                                 *map(repr, self.v[i].tolist()), *map(repr, self.tau[i].tolist()),
-                                 self.mode[i], int(self.saturated[i])])
+    def _header(self) -> list[str]:
+        return (["t"] + [f"q:{j}" for j in self.joint_names] + [f"v:{j}" for j in self.joint_names]
+                + [f"tau:{j}" for j in self.active_joints] + ["mode", "saturated"])
+
+    def _write_csv(self, handle) -> None:
+        writer = csv.writer(handle)
+        writer.writerow(self._header())
+        for i in range(len(self)):
+            writer.writerow([repr(float(self.t[i])), *map(repr, self.q[i].tolist()),
+                             *map(repr, self.v[i].tolist()), *map(repr, self.tau[i].tolist()),
+                             self.mode[i], int(self.saturated[i])])
+        handle.write(f"{_END}{len(self)} rows\n")
 
     @classmethod
-    def load(cls, path: str | Path) -> Trajectory:
-        """Read a file written by :meth:`save`."""
+    def load(cls, path: str | Path, max_bytes: int | None = None) -> Trajectory:
+        """Read a file written by :meth:`save`.
+
+        Parameters
+        ----------
+        path
+            A ``.csv`` or ``.npz`` file.
+        max_bytes
+            Largest file (and, for ``.npz``, largest uncompressed contents)
+            accepted, in bytes (default: ``underact._files.MAX_READ_BYTES``
+            or the environment variable ``UNDERACT_MAX_FILE_BYTES``).
+
+        Returns
+        -------
+        Trajectory
+
+        Raises
+        ------
+        InputError
+            A missing, oversized, cut short or foreign file, naming it.
+        """
         path = Path(path)
         if not path.is_file():
             raise InputError(f"trajectory file not found: {path}")
-        if path.suffix == ".npz":
-            try:
-                with np.load(path, allow_pickle=False) as data:
-                    return cls(data["t"], data["q"], data["v"], data["tau"], data["mode"],
-                               tuple(data["joint_names"].tolist()), tuple(data["active_joints"].tolist()),
-                               data["saturated"].astype(bool))
-            except (OSError, ValueError, KeyError, zipfile.BadZipFile) as err:
-                raise InputError(f"{path}: not a trajectory file written by Trajectory.save ({err})") from None
-        if path.suffix == ".csv":
+        check_size(path, max_bytes)
+        if path.suffix.lower() == ".npz":
+            return cls._read_npz(path, max_bytes)
+        if path.suffix.lower() == ".csv":
             return cls._read_csv(path)
         raise InputError(f"cannot read a trajectory from {path.name!r}: use .csv or .npz")
+
+    @classmethod
+    def _read_npz(cls, path: Path, max_bytes: int | None) -> Trajectory:
+        try:
+            with zipfile.ZipFile(path) as archive:  # a few compressed MB can unpack to GB: ask first
+                unpacked = sum(info.file_size for info in archive.infolist())
+            limit = read_limit() if max_bytes is None else int(max_bytes)
+            if unpacked > limit:
+                raise InputError(f"{path} unpacks to {unpacked} bytes, over the {limit}-byte limit on files "
+                                 "underact reads; raise it with the environment variable UNDERACT_MAX_FILE_BYTES")
+            with np.load(path, allow_pickle=False) as data:
+                arrays = {key: data[key] for key in _NPZ_KEYS}
+        except (OSError, ValueError, KeyError, zipfile.BadZipFile) as err:
+            raise InputError(f"{path}: not a trajectory file written by Trajectory.save ({err})") from None
+        saturated = arrays["saturated"]
+        if saturated.dtype != bool and not np.isin(saturated, (0, 1)).all():
+            raise InputError(f"{path}: 'saturated' must hold booleans (or 0 and 1), got {saturated.dtype}")
+        return cls(arrays["t"], arrays["q"], arrays["v"], arrays["tau"], arrays["mode"],
+                   tuple(arrays["joint_names"].tolist()), tuple(arrays["active_joints"].tolist()),
+                   saturated.astype(bool))
 
     @classmethod
     def _read_csv(cls, path: Path) -> Trajectory:
@@ -157,18 +212,43 @@ class Trajectory:
                     "mode", "saturated"]
         if header != expected:
             raise InputError(f"{path}: the header {header} is not that of Trajectory.save, expected {expected}")
-        if len(rows) < 2:
+        body = _complete_body(path, rows)
+        if not body:
             raise InputError(f"{path}: the trajectory has no samples (a header only)")
         width = len(expected)
-        numbers = np.empty((len(rows) - 1, width - 2))
-        for k, row in enumerate(rows[1:], start=2):
+        numbers = np.empty((len(body), width - 2))
+        for k, row in enumerate(body, start=2):
             if len(row) != width:
                 raise InputError(f"{path}: row {k} has {len(row)} columns, expected {width}")
             try:
                 numbers[k - 2] = [float(x) for x in row[:-2]]
             except ValueError as err:
                 raise InputError(f"{path}: row {k}: {err}") from None
-        mode = [row[-2] for row in rows[1:]]
-        saturated = np.array([row[-1] == "1" for row in rows[1:]], dtype=bool)
+            if row[-1] not in ("0", "1"):
+                raise InputError(f"{path}: row {k}: 'saturated' must be 0 or 1, got {row[-1]!r}")
+        mode = [row[-2] for row in body]
+        saturated = np.array([row[-1] == "1" for row in body], dtype=bool)
         return cls(numbers[:, 0], numbers[:, 1:1 + n], numbers[:, 1 + n:1 + 2 * n],
                    numbers[:, 1 + 2 * n:], mode, tuple(joints), tuple(active), saturated)
+
+
+#: Suffixes :meth:`Trajectory.save` writes.
+SUFFIXES = (".csv", ".npz")
+_NPZ_KEYS = ("t", "q", "v", "tau", "mode", "saturated", "joint_names", "active_joints")
+#: The last line of a CSV: ``# end: <rows> rows``, so a cut file is detected.
+_END = "# end: "
+
+
+def _complete_body(path: Path, rows: list[list[str]]) -> list[list[str]]:
+    """The data rows of a trajectory CSV, after checking its end line."""
+    last = rows[-1] if len(rows) > 1 else []
+    if len(last) != 1 or not last[0].startswith(_END):
+        raise InputError(f"{path}: the file ends without its '{_END}N rows' line: it was cut short "
+                         f"(after {len(rows) - 1} rows), or not written by Trajectory.save")
+    try:
+        count = int(last[0].removeprefix(_END).removesuffix(" rows"))
+    except ValueError:
+        raise InputError(f"{path}: malformed end line {last[0]!r}") from None
+    if count != len(rows) - 2:
+        raise InputError(f"{path}: the end line says {count} rows, the file holds {len(rows) - 2}: it is damaged")
+    return rows[1:-1]

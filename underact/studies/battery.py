@@ -17,7 +17,6 @@ with the same file resumes where it stopped.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping, Sequence
 from concurrent.futures import Executor
 from dataclasses import asdict, dataclass
@@ -25,11 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import write_json
 from ..exceptions import InputError
 from ..model.joints import link_name
 from ..model.system import System
 from .criterion import Criterion
-from .journal import Journal, jsonable
+from .journal import jsonable, open_journal
 from .perturbations import EFFECTS, Perturbation, find_effect
 from .runs import WorkItem, run_all
 from .specs import SystemSpec, controller_spec
@@ -96,10 +96,7 @@ class BatteryResult:
 
     def save(self, path: str | Path) -> Path:
         """Write :meth:`to_dict` as JSON."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(self.to_dict(), indent=1))
-        return path
+        return write_json(path, self.to_dict())
 
 
 def battery(
@@ -174,8 +171,8 @@ def battery(
     header = {"job": "battery", "system": system_spec.describe(), "controller": spec.describe(system),
               "criterion": asdict(criterion), "duration": duration, "dt": dt, "seed": seed,
               "q0": q0, "v0": v0}
-    journal = Journal(out, header) if out is not None else None
-    results = run_all(items, executor, journal, progress, desc="robustness")
+    with open_journal(out, header) as journal:
+        results = run_all(items, executor, journal, progress, desc="robustness")
     records = [{"effect": p.effect, "category": EFFECTS[p.effect].category, "size": p.size,
                 "link": None if p.link is None else link_name(system.model, p.link), "repeat": repeat,
                 **result[0]} for (p, _, repeat), result in zip(plan, results[1:])]

@@ -12,7 +12,6 @@ draws the result.
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Mapping, Sequence
 from concurrent.futures import Executor
@@ -21,11 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import write_json
 from ..exceptions import InputError
 from ..model.scales import natural_frequency
 from ..model.system import System
 from .criterion import Criterion
-from .journal import Journal, jsonable
+from .journal import jsonable, open_journal
 from .perturbations import Perturbation
 from .runs import WorkItem, run_all
 from .specs import SystemSpec, check_starts, controller_spec
@@ -60,10 +60,7 @@ class SweepMap:
 
     def save(self, path: str | Path) -> Path:
         """Write the map as JSON (results included)."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(jsonable(asdict(self))))
-        return path
+        return write_json(path, jsonable(asdict(self)), indent=None)
 
 
 def basin(
@@ -137,7 +134,8 @@ def basin(
     header = {"job": "basin", "system": system_spec.describe(), "controller": spec.describe(system),
               "criterion": asdict(criterion), "perturbation": perturbation and asdict(perturbation),
               "duration": duration, "dt": dt, "states": states, "chunk": size}
-    results = run_all(items, executor, _journal(out, header), progress, desc="basin")
+    with open_journal(out, header) as journal:
+        results = run_all(items, executor, journal, progress, desc="basin")
     cells = [[result] for chunk_results in results for result in chunk_results]
     return _map(f"{system.model.name}: basin of the {method} swing-up", _label(system, ix),
                 _label(system, iy), xs, ys, cells)
@@ -201,7 +199,8 @@ def gain_sweep(
     header = {"job": "gain_sweep", "system": system_spec.describe(), "controller": spec.describe(system),
               "criterion": asdict(criterion), "perturbation": perturbation and asdict(perturbation),
               "duration": duration, "dt": dt, "starts": starts, "x": x, "y": y}
-    results = run_all(items, executor, _journal(out, header), progress, desc="gain sweep")
+    with open_journal(out, header) as journal:
+        results = run_all(items, executor, journal, progress, desc="gain sweep")
     return _map(f"{system.model.name}: {method} swing-up over gains", _gain_label(x, defaults),
                 "" if y is None else _gain_label(y, defaults), fx, fy, results, log_x=True, log_y=y is not None)
 
@@ -211,10 +210,6 @@ def _map(title, x_label, y_label, xs, ys, cells, **log) -> SweepMap:
     times = [[r["swing_up_time"] for r in cell if r["success"]] for cell in cells]
     time = np.array([np.mean(t) if t else np.nan for t in times]).reshape(len(ys), len(xs))
     return SweepMap(title, x_label, y_label, np.asarray(xs), np.asarray(ys), success, time, cells, **log)
-
-
-def _journal(out, header) -> Journal | None:
-    return None if out is None else Journal(out, header)
 
 
 def _resolution(resolution) -> tuple[int, int]:

@@ -19,13 +19,14 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import check_size, write_json
 from ..exceptions import InputError
 from ..model.scales import natural_frequency, torque_scale
 from ..model.system import System
 from . import runs
 from .criterion import Criterion
 from .executors import executor_scope, progress_bar
-from .journal import Journal, jsonable
+from .journal import Journal, jsonable, open_journal
 from .runs import WorkItem, run_all
 from .specs import SystemSpec, check_starts, controller_spec
 
@@ -124,10 +125,7 @@ class TuneResult:
 
     def save(self, path: str | Path) -> Path:
         """Write the result as JSON; :func:`load_gains` reads the gains back."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(jsonable(asdict(self)), indent=1))
-        return path
+        return write_json(path, jsonable(asdict(self)))
 
 
 def load_gains(path: str | Path, method: str | None = None) -> dict:
@@ -141,7 +139,8 @@ def load_gains(path: str | Path, method: str | None = None) -> dict:
     """
     path = Path(path)
     try:
-        data = json.loads(path.read_text())
+        check_size(path)
+        data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError) as err:
         raise InputError(f"cannot read gains from {path}: {err}") from None
     if not isinstance(data, dict):
@@ -210,14 +209,14 @@ def tune(
     header = {"job": "tune", "system": system_spec.describe(), "controller": spec.describe(system),
               "parameters": names,
               "criterion": asdict(criterion), "duration": duration, "dt": dt, "starts": starts}
-    search = _Search(system, spec, defaults, names, objective,
-                     [WorkItem(key="", system=system_spec, controller=spec, Q0=start[None, :system.n],
-                           V0=start[None, system.n:], duration=duration, dt=dt, criterion=criterion)
-                      for start in starts],
-                     None if out is None else Journal(out, header))
+    templates = [WorkItem(key="", system=system_spec, controller=spec, Q0=start[None, :system.n],
+                          V0=start[None, system.n:], duration=duration, dt=dt, criterion=criterion)
+                 for start in starts]
     simplex = np.vstack([np.zeros(len(names)), step * np.eye(len(names))])
-    with executor_scope(executor, budget * len(starts), preload=(runs.__name__,)) as pool, \
+    with open_journal(out, header) as journal, \
+            executor_scope(executor, budget * len(starts), preload=(runs.__name__,)) as pool, \
             progress_bar(budget, 0, progress, "tune") as bar:
+        search = _Search(system, spec, defaults, names, objective, templates, journal)
         search.pool, search.bar = pool, bar
         search.costs(list(simplex))  # the first simplex in one parallel batch
         minimize(lambda x: search.costs([x])[0], simplex[0], method="Nelder-Mead",

@@ -43,12 +43,16 @@ import umsgpack
 from meshcat.animation import Animation
 
 from .._checks import check_vector, positive_number
+from .._files import atomic_write, output_path
 from ..exceptions import InputError, ModelError, UnderactWarning
 from ..model.system import System, check_system
 from ..model.urdf import MeshReport, build_visual_model, read_urdf, resolve_meshes
 from ..simulation.trajectory import Trajectory
 
-__all__ = ["play", "export_html", "check_visuals"]
+__all__ = ["play", "export_html", "check_visuals", "PAGE_SUFFIXES"]
+
+#: What :func:`export_html` writes.
+PAGE_SUFFIXES = (".html", ".htm")
 
 _ROOT = "underact"
 
@@ -195,7 +199,7 @@ def export_html(
     >>> export_html(acrobot, run, "acrobot.html", ghost=acrobot.upright_configuration())
     PosixPath('acrobot.html')
     """
-    path = Path(path)
+    path = output_path(path, PAGE_SUFFIXES)
     fps = positive_number(fps, "fps")
     _, frames, modes = _resample(system, trajectory, fps)
     ghost = _check_ghost(system, ghost)
@@ -207,7 +211,8 @@ def export_html(
                          repetitions=float("inf") if loop else 1)
     title = f"{system.model.name}: {trajectory.duration:g} s (underact)"
     try:
-        path.write_text(page.html(title), encoding="utf-8")
+        with atomic_write(path) as handle:
+            handle.write(page.html(title))
     except OSError as err:
         raise InputError(f"cannot write the animation to {path}: {err.strerror}") from None
     return path

@@ -14,10 +14,14 @@ import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from .._checks import positive_number  # noqa: E402
+from .._files import atomic_write, output_path  # noqa: E402
 from ..exceptions import InputError  # noqa: E402
 from ..simulation.trajectory import Trajectory  # noqa: E402
 
-__all__ = ["plot_time_history", "save_figure", "new_axes"]
+__all__ = ["plot_time_history", "save_figure", "new_axes", "FIGURE_SUFFIXES"]
+
+#: The formats :func:`save_figure` writes, by suffix.
+FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
 
 _MODE_COLORS = {"swing-up": "#fde7c8", "balance": "#d4ecd4"}
 
@@ -72,13 +76,12 @@ def save_figure(fig, path: str | Path, dpi: int = 150) -> Path:
     """Save ``fig`` (format from the suffix: .png, .svg, .pdf) and close it."""
     if not isinstance(fig, Figure):
         raise InputError(f"save_figure needs a matplotlib Figure, got {fig!r}")
-    path = Path(path)
-    if path.suffix.lower() not in (".png", ".svg", ".pdf"):
-        raise InputError(f"cannot save a figure as {path.name!r}: use .png, .svg or .pdf")
-    if dpi != "figure":  # matplotlib's "the figure's own dpi"
-        dpi = positive_number(dpi, "dpi")
     try:
-        fig.savefig(path, dpi=dpi)
+        path = output_path(path, FIGURE_SUFFIXES)
+        if dpi != "figure":  # matplotlib's "the figure's own dpi"
+            dpi = positive_number(dpi, "dpi")
+        with atomic_write(path, binary=True) as handle:
+            fig.savefig(handle, format=path.suffix.lower().lstrip("."), dpi=dpi)
     except OSError as err:
         raise InputError(f"cannot write figure {path}: {err.strerror or err}") from None
     finally:

@@ -1,0 +1,187 @@
+"""The files underact writes and reads: one rule for what a path will be
+written as, atomic writes, size limits on what is read, and safe names.
+
+- :func:`output_path` is the one function that decides whether a path can
+  be written, used both by a command's check before a long run and by the
+  writer after it, so the two never disagree.
+- :func:`atomic_write` writes to a temporary file in the target's folder and
+  renames it over the target only once the write is complete: a failed or
+  interrupted write leaves the old file as it was.
+- :func:`check_size` refuses files larger than a limit before they are read
+  (:data:`MAX_READ_BYTES`, overridable per call or with the environment
+  variable ``UNDERACT_MAX_FILE_BYTES``).
+- :func:`safe_name` turns a name read from a file (a robot's name) into one
+  path component, so no path taken from a file's contents leaves the folder
+  the user chose.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import IO
+
+from .exceptions import InputError
+
+__all__ = ["output_path", "atomic_write", "write_json", "check_size", "read_limit", "safe_name", "MAX_READ_BYTES"]
+
+#: Largest file read by default (bytes): 256 MiB. Override with ``limit=`` or
+#: the environment variable ``UNDERACT_MAX_FILE_BYTES``.
+MAX_READ_BYTES = 256 * 2**20
+
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
+
+def output_path(path, suffixes: tuple[str, ...] = (), creates_folders: bool = False) -> Path:
+    """``path`` as the file a writer will write, or :class:`InputError`.
+
+    Parameters
+    ----------
+    path
+        The file to write (str or os.PathLike).
+    suffixes
+        The suffixes the writer understands, lower case (matched case-
+        insensitively: ``out.CSV`` is a CSV); empty for any.
+    creates_folders
+        Whether the writer makes missing folders (then the nearest existing
+        folder must be writable).
+
+    Returns
+    -------
+    pathlib.Path
+        The path.
+
+    Raises
+    ------
+    InputError
+        Not a path, a folder, a suffix the writer does not know, or a folder
+        that does not exist or cannot be written.
+    """
+    if not isinstance(path, (str, os.PathLike)):
+        raise InputError(f"a file to write must be a path (str or Path), got {path!r}")
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"cannot write {path}: it is a folder; name a file in it")
+    if suffixes and path.suffix.lower() not in suffixes:
+        choices = ", ".join(suffixes[:-1]) + f" or {suffixes[-1]}" if len(suffixes) > 1 else suffixes[0]
+        raise InputError(f"cannot write {path}: use {choices}")
+    folder = path.parent
+    while creates_folders and not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir():
+        raise InputError(f"cannot write {path}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise InputError(f"cannot write {path}: folder {folder} is not writable")
+    return path
+
+
+@contextmanager
+def atomic_write(path: Path, binary: bool = False) -> Iterator[IO]:
+    """A file handle whose contents replace ``path`` only when the block
+    completes; on any error or interrupt the old file stays as it was.
+
+    Parameters
+    ----------
+    path
+        The file to write (its folder must exist).
+    binary
+        Write bytes instead of UTF-8 text.
+
+    Yields
+    ------
+    file object
+        The temporary file, in ``path``'s folder.
+    """
+    path = Path(path)
+    handle = tempfile.NamedTemporaryFile("wb" if binary else "w", dir=path.parent, prefix=f".{path.name}.",
+                                         suffix=".part", delete=False,
+                                         **({} if binary else {"encoding": "utf-8", "newline": ""}))
+    try:
+        with handle:
+            yield handle
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.chmod(handle.name, 0o666 & ~_UMASK)  # as a plain open() would have made it
+        os.replace(handle.name, path)
+    except BaseException:
+        Path(handle.name).unlink(missing_ok=True)
+        raise
+
+
+def check_size(path: Path, limit: int | None = None) -> int:
+    """The size of ``path`` in bytes, or :class:`InputError` when it exceeds
+    ``limit`` (default :data:`MAX_READ_BYTES` or ``UNDERACT_MAX_FILE_BYTES``).
+
+    Parameters
+    ----------
+    path
+        The file about to be read.
+    limit
+        Largest size accepted, in bytes.
+
+    Returns
+    -------
+    int
+        Its size.
+    """
+    limit = read_limit() if limit is None else int(limit)
+    size = Path(path).stat().st_size
+    if size > limit:
+        raise InputError(f"{path} is {size} bytes, over the {limit}-byte limit on files underact reads; "
+                         "raise it with the environment variable UNDERACT_MAX_FILE_BYTES")
+    return size
+
+
+def read_limit() -> int:
+    """The largest file read: ``UNDERACT_MAX_FILE_BYTES`` or :data:`MAX_READ_BYTES`."""
+    value = os.environ.get("UNDERACT_MAX_FILE_BYTES")
+    if value is None:
+        return MAX_READ_BYTES
+    try:
+        return int(value)
+    except ValueError:
+        raise InputError(f"UNDERACT_MAX_FILE_BYTES must be a whole number of bytes, got {value!r}") from None
+
+
+def safe_name(name: str, fallback: str = "robot") -> str:
+    """``name`` as one path component: runs of anything but letters, digits,
+    ``.``, ``_`` and ``-`` become ``_``, and leading dots go, so ``../x`` or
+    ``/etc`` cannot climb out of a folder."""
+    cleaned = re.sub(r"[^A-Za-z0-9._-]+", "_", str(name)).lstrip(".")
+    return cleaned.strip("_") or fallback
+
+
+def write_json(path, data, indent: int | None = 1, creates_folders: bool = True) -> Path:
+    """Write ``data`` (plain JSON types) to ``path`` atomically, making missing folders.
+
+    Parameters
+    ----------
+    path
+        A ``.json`` file.
+    data
+        What to write (``json.dumps`` must accept it; NaN is written as NaN).
+    indent
+        Indentation of the JSON text (None: one line).
+    creates_folders
+        Make the missing folders on the way.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
+    path = output_path(path, (".json",), creates_folders=creates_folders)
+    text = json.dumps(data, indent=indent) + "\n"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        with atomic_write(path) as handle:
+            handle.write(text)
+    except OSError as err:
+        raise InputError(f"cannot write {path}: {err.strerror or err}") from None
+    return path
