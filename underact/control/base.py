@@ -26,6 +26,27 @@ class Controller(ABC):
     clipped and ``peak_demand`` keeps the largest unclipped |tau| per joint,
     so a run can report how much the limit bound. Without a limit neither is
     tracked (the applied torque is the demand; a Trajectory records it).
+
+    Parameters
+    ----------
+    system
+        The system the law is for; ``tau`` has one entry per active joint.
+    torque_limit
+        Saturation per active joint (N m, or N for a prismatic joint): a
+        positive scalar for every joint or one value per joint, ordered as
+        ``system.active_joints``; None (default) for no limit.
+
+    Attributes
+    ----------
+    system : System
+        The system.
+    torque_limit : numpy.ndarray or None
+        The limit (m,), or None.
+    saturation_count : int
+        Calls whose demand was clipped since the last :meth:`reset`.
+    peak_demand : numpy.ndarray
+        Largest unclipped |tau| per active joint (m,) since the last
+        :meth:`reset` (zeros without a limit).
     """
 
     #: Label of what the controller is doing, recorded by the simulator.
@@ -46,6 +67,27 @@ class Controller(ABC):
         step), else through :meth:`System.check_state`, which converts
         sequences and raises :class:`InputError` naming what is wrong. The
         compiled laws index without bounds checks, so nothing else reaches them.
+
+        Parameters
+        ----------
+        t
+            Time (s).
+        q
+            Joint positions (n,), in model order (rad, or m for a prismatic
+            joint).
+        v
+            Joint velocities (n,) (rad/s, or m/s).
+
+        Returns
+        -------
+        numpy.ndarray
+            Active torques (m,) in N m (N for a prismatic joint), ordered as
+            ``system.active_joints``, saturated to ``torque_limit`` when set.
+
+        Raises
+        ------
+        InputError
+            ``q`` or ``v`` is not a finite vector of n numbers.
         """
         try:
             fits = q.shape == v.shape == self._state_shape and q.dtype is FLOAT and v.dtype is FLOAT
@@ -67,7 +109,23 @@ class Controller(ABC):
 
     @abstractmethod
     def compute(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """The unsaturated law, as a new float array (m,) that the caller may keep."""
+        """The unsaturated law, as a new float array (m,) that the caller may keep.
+
+        Parameters
+        ----------
+        t
+            Time (s).
+        q
+            Joint positions (n,), already checked (rad, or m).
+        v
+            Joint velocities (n,), already checked (rad/s, or m/s).
+
+        Returns
+        -------
+        numpy.ndarray
+            Active torques (m,) in N m (N for a prismatic joint), before
+            saturation.
+        """
 
     def reset(self) -> None:
         """Forget internal state and saturation statistics."""
@@ -104,7 +162,21 @@ class Controller(ABC):
         )
 
     def saturate(self, tau: np.ndarray) -> np.ndarray:
-        """Clip torques of any shape (..., m) to the limit, with no bookkeeping."""
+        """Clip torques of any shape (..., m) to the limit, with no bookkeeping.
+
+        Parameters
+        ----------
+        tau
+            Torques (..., m) in N m (N for a prismatic joint), last axis
+            ordered as ``system.active_joints``.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``tau`` clipped to ``[-torque_limit, torque_limit]`` (a new
+            array), or ``tau`` itself when there is no limit;
+            ``saturation_count`` and ``peak_demand`` are left unchanged.
+        """
         if self.torque_limit is None:
             return tau
         return np.clip(tau, -self.torque_limit, self.torque_limit)
@@ -140,6 +212,27 @@ class ModelBasedController(Controller):
         Unchecked (the hot path): float arrays q, v (n,), M (n, n), bias
         (n,), or their stacks. The controller call and
         :func:`~underact.simulation.batch.control_batch` check their inputs first.
+
+        Parameters
+        ----------
+        t
+            Time (s), passed to the reference.
+        q
+            Joint positions (n,), or a stack (N, n) (rad, or m).
+        v
+            Joint velocities (n,), or a stack (N, n) (rad/s, or m/s).
+        M
+            Mass matrix M(q) of eq. (3), (n, n), or a stack (N, n, n)
+            (kg m^2 for revolute joints).
+        bias
+            ``h + phi`` of eqs. (1)-(2) (Coriolis, centrifugal, viscous
+            damping and gravity terms), (n,) or a stack (N, n) (N m).
+
+        Returns
+        -------
+        numpy.ndarray
+            Active torques (m,), or (N, m) for a stack, in N m (N for a
+            prismatic joint), before saturation.
         """
 
 

@@ -22,21 +22,32 @@ class CollocatedPFL(ModelBasedController):
     ``q1dd = -M11^-1 (M12 v2 + h1 + phi1)`` (eq. 7), which equals (11) and
     needs one l x l solve: with ``r = M [0; v2] + h + phi``,
     ``q1dd = -M11^-1 r1`` and ``tau = r2 + M21 q1dd``, in one compiled
-    kernel.
+    kernel (derivation: docs/derivations.md, section "Collocated PFL").
 
     Parameters
     ----------
     system
-        The system.
+        The system (any l and m).
     reference
-        Desired active joint positions (default: hold the current zero).
+        Desired active joint positions q2d, size m (a :class:`Reference`);
+        default: a :class:`ConstantReference` holding every active joint at
+        0.
     kp, kd
-        Outer-loop gains (1/s^2, 1/s), scalars or one per active joint.
+        Outer-loop gains of (15)/(55) (1/s^2, 1/s), non-negative scalars or
+        one per active joint (m,).
     outer_loop
         ``"tracking"`` (15), ``"realizable"`` (55) or ``"auto"`` (tracking
         when the reference has derivatives).
     torque_limit
-        Saturation per active joint (None: unlimited).
+        Saturation per active joint (N m, or N for a prismatic joint), a
+        scalar or one per active joint (None: unlimited).
+
+    Raises
+    ------
+    InputError
+        The reference is not a :class:`Reference` of size m, the gains are
+        negative or of the wrong shape, the outer loop is unknown, or
+        ``"tracking"`` is asked of a reference without derivatives.
     """
 
     mode = "swing-up"

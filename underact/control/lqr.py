@@ -31,9 +31,36 @@ class LQR(Controller):
         an equilibrium of the underactuated system: the passive gravity
         torque phi1(goal) must vanish.
     Q, R
-        State and input weights. Defaults are dimensionless in the system's
-        own scales, so they suit a small and a large robot alike:
-        ``Q = diag(10 I, I / w0^2)``, ``R = I / (M g L)^2``.
+        State and input weights, Q (2n, 2n) symmetric positive semidefinite
+        on x = (q, v), R (m, m) symmetric positive definite (a scalar for
+        m = 1). Defaults are dimensionless in the system's own scales, so
+        they suit a small and a large robot alike:
+        ``Q = diag(10 I, I / w0^2)``, ``R = I / (M g L)^2``
+        (:mod:`underact.model.scales`).
+    torque_limit
+        Saturation per active joint (N m, or N for a prismatic joint), a
+        scalar or one per active joint (None: unlimited).
+
+    Attributes
+    ----------
+    goal : numpy.ndarray
+        The equilibrium q_eq (n,).
+    tau_eq : numpy.ndarray
+        The active torques phi2(goal) (m,) that hold it (N m).
+    A, B : numpy.ndarray
+        The linearization (2n, 2n) and (2n, m) at the goal.
+    S : numpy.ndarray
+        The Riccati solution (2n, 2n): ``(x - x_eq)^T S (x - x_eq)`` is the
+        cost-to-go.
+    K : numpy.ndarray
+        The gain (m, 2n).
+
+    Raises
+    ------
+    InputError
+        The goal is not an equilibrium (phi1(goal) != 0), the weights have
+        the wrong shape or are not symmetric semidefinite (Q) / definite
+        (R), or the Riccati equation has no stabilizing solution.
     """
 
     mode = "balance"
@@ -88,7 +115,22 @@ class LQR(Controller):
         return self.value(*checked_states(self.system, q, v))
 
     def value(self, q: np.ndarray, v: np.ndarray) -> float | np.ndarray:
-        """:meth:`cost_to_go` of checked float states, unchecked (the Supervisor's hot path)."""
+        """:meth:`cost_to_go` of checked float states, unchecked (the Supervisor's hot path).
+
+        Parameters
+        ----------
+        q
+            Joint positions (n,), or a stack (N, n), as float arrays (rad,
+            or m).
+        v
+            Joint velocities of the same shape (rad/s, or m/s).
+
+        Returns
+        -------
+        float or numpy.ndarray
+            ``(x - x_eq)^T S (x - x_eq)``, angles wrapped, or one per state
+            (N,).
+        """
         return self._law.cost(q, v)
 
     def closed_loop_eigenvalues(self) -> np.ndarray:
@@ -102,7 +144,23 @@ class LQR(Controller):
         return self.saturate(self.law(t, Q, V))
 
     def law(self, t, q, v):
-        """tau_eq - K (x - x_eq) for one checked state or a stack (needs no dynamics terms)."""
+        """tau_eq - K (x - x_eq) for one checked state or a stack (needs no dynamics terms).
+
+        Parameters
+        ----------
+        t
+            Time (s); unused (the law is time-invariant).
+        q
+            Joint positions (n,), or a stack (N, n), as float arrays (rad,
+            or m); angle errors are wrapped to [-pi, pi).
+        v
+            Joint velocities of the same shape (rad/s, or m/s).
+
+        Returns
+        -------
+        numpy.ndarray
+            Active torques (m,), or (N, m), in N m, before saturation.
+        """
         return self._law.torque(q, v)
 
     def __repr__(self) -> str:

@@ -45,11 +45,63 @@ class NonCollocatedPFL(ModelBasedController):
         The system; must have l <= m and pass :func:`inertial_coupling`
         (skip the check with ``check_coupling=False``).
     reference
-        Desired passive positions (default: the upright configuration's).
+        Desired passive positions q1d, size l (a :class:`Reference`);
+        default: a :class:`ConstantReference` at the upright
+        configuration's passive positions (pi/2 for the Acrobot, Section
+        3.3).
     kp, kd
-        Outer-loop gains, one per passive joint.
+        Outer-loop gains of (38)/(56) (1/s^2, 1/s), non-negative scalars or
+        one per passive joint (l,).
     outer_loop
-        ``"tracking"`` (38), ``"realizable"`` (56) or ``"auto"``.
+        ``"tracking"`` (38), ``"realizable"`` (56) or ``"auto"`` (tracking
+        when the reference has derivatives).
+    posture
+        Active joint positions (m,) (rad, or m) to hold in the null space
+        of M12 when m > l; None (default) for no posture term (v2 is then
+        the minimum-norm choice of eq. 32). With m = l the null space is
+        empty and the term vanishes.
+    posture_kp, posture_kd
+        Gains of the posture acceleration
+        ``w = posture_kp (posture - q2) - posture_kd q2dot`` (1/s^2, 1/s),
+        non-negative scalars or one per active joint (m,); angle errors are
+        wrapped to [-pi, pi). Used only with ``posture``.
+    singular_tol
+        sigma_min(M12) below which the pseudo-inverse (31) is damped, in the
+        units of M12 (kg m^2 for revolute joints), non-negative. Default:
+        0.1 times the smallest sigma_min(M12) found by the coupling check,
+        or 1e-6 with ``check_coupling=False``; 0 never damps.
+    on_singular
+        What to do when sigma_min(M12) < ``singular_tol`` at run time:
+        ``"damp"`` (default; damped pseudo-inverse, counted in
+        ``singular_count``, with a :class:`UnderactWarning` at the first
+        since construction or :meth:`reset`) or ``"raise"``
+        (:class:`CouplingError`).
+    torque_limit
+        Saturation per active joint (N m, or N for a prismatic joint), a
+        scalar or one per active joint (None: unlimited).
+    check_coupling
+        Run :func:`~underact.model.coupling.require_coupling` on ``system``
+        at construction (default True): a search of the configuration space
+        for rank loss of M12, eq. (30). False skips it (e.g. for timing, or
+        when the check has already been done).
+
+    Attributes
+    ----------
+    coupling : CouplingReport or None
+        The coupling check's report (None with ``check_coupling=False``).
+    singular_count : int
+        Calls (or states of a batched call) that used the damped
+        pseudo-inverse since the last :meth:`reset`.
+
+    Raises
+    ------
+    CouplingError
+        l > m, or strong inertial coupling (30) fails the check; at run time,
+        with ``on_singular="raise"``, a near-singular M12.
+    InputError
+        ``on_singular`` is neither ``"damp"`` nor ``"raise"``, a negative
+        ``singular_tol``, a ``posture`` that is not m finite numbers, bad
+        gains, reference or outer loop (as for :class:`CollocatedPFL`).
     """
 
     mode = "swing-up"

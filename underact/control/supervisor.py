@@ -22,6 +22,30 @@ class Supervisor(Controller):
 
     ``mode`` is ``"swing-up"`` or ``"balance"``; ``switch_times`` lists
     the times of every switch since the last ``reset()``.
+
+    Parameters
+    ----------
+    swing_up
+        The swing-up controller (any underact :class:`Controller`, e.g. a
+        :class:`CollocatedPFL` on an arctan or energy-shaping reference),
+        on the same System as ``balance``.
+    balance
+        The balance :class:`LQR`; its cost-to-go ``(x - x_eq)^T S (x - x_eq)``
+        defines the basin.
+    threshold
+        Positive level of the cost-to-go below which balance takes over
+        (:func:`~underact.swing_up` derives one from the joint errors it
+        admits).
+    exit_threshold
+        Cost-to-go above which a balancing run returns to swing-up; at least
+        ``threshold`` (default ``4 * threshold``).
+
+    Raises
+    ------
+    InputError
+        ``swing_up`` is not a Controller, ``balance`` not an LQR, the two are
+        on different Systems, a threshold is not positive, or
+        ``exit_threshold < threshold``.
     """
 
     def __init__(self, swing_up: Controller, balance: LQR, threshold: float,
@@ -74,7 +98,23 @@ class Supervisor(Controller):
     def next_balancing(self, cost, balancing):
         """Whether to balance next, from the cost-to-go and whether balancing now
         (Python scalars, or arrays with one entry per state): enter below
-        ``threshold``, leave above ``exit_threshold``."""
+        ``threshold``, leave above ``exit_threshold``.
+
+        Parameters
+        ----------
+        cost
+            The balance LQR's cost-to-go at the current state (float), or
+            one per state (N,).
+        balancing
+            Whether each state is balancing now: a Python bool for one state
+            (the single-state hot path uses no numpy call), else a boolean
+            array (N,).
+
+        Returns
+        -------
+        bool or numpy.ndarray
+            Whether to balance at the next step, one per state for arrays.
+        """
         if isinstance(balancing, bool):  # one state: no numpy call on the hot path
             return cost <= self.exit_threshold if balancing else cost < self.threshold
         return np.where(balancing, cost <= self.exit_threshold, cost < self.threshold)
@@ -91,7 +131,31 @@ class Supervisor(Controller):
     _control = compute
 
     def batch_torques(self, t, Q, V, dynamics, balancing):
-        """Both laws at every state, each state's mode from its own cost-to-go."""
+        """Both laws at every state, each state's mode from its own cost-to-go.
+
+        Parameters
+        ----------
+        t
+            Time (s).
+        Q, V
+            Stacked states (N, n), already checked.
+        dynamics
+            A :class:`~underact.model.batch.BatchDynamics` that supplies the terms.
+        balancing
+            Each state's mode (N,) (True: balancing), read and updated in
+            place by :meth:`next_balancing`.
+
+        Returns
+        -------
+        numpy.ndarray
+            Torques (N, m), each row saturated by the controller that acts
+            on it.
+
+        Raises
+        ------
+        InputError
+            The swing-up controller has no batched law.
+        """
         balancing[:] = self.next_balancing(self.balance.value(Q, V), balancing)
         swing = self.swing_up.batch_torques(t, Q, V, dynamics, balancing)
         balance = self.balance.batch_torques(t, Q, V, dynamics, balancing)
