@@ -166,7 +166,7 @@ class ArctanLaw:
     driver
         (m, l) weights of the passive velocities driving each active joint.
     gain
-        Gain on the drive (1/s).
+        Gain on the drive (s, per rad: the arctan's argument is dimensionless).
     scaled_alpha
         ``2 alpha / pi`` per active joint.
     """

@@ -22,7 +22,7 @@ class CollocatedPFL(ModelBasedController):
     ``q1dd = -M11^-1 (M12 v2 + h1 + phi1)`` (eq. 7), which equals (11) and
     needs one l x l solve: with ``r = M [0; v2] + h + phi``,
     ``q1dd = -M11^-1 r1`` and ``tau = r2 + M21 q1dd``, in one compiled
-    kernel (derivation: docs/derivations.md, section "Collocated PFL").
+    kernel (derivation: docs/derivations.md, section 1 ("Collocated PFL")).
 
     Parameters
     ----------

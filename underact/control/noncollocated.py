@@ -25,7 +25,8 @@ class NonCollocatedPFL(ModelBasedController):
     (eq. 32, ``M12^+ = M12^T (M12 M12^T)^-1``, eq. 31) makes the passive
     accelerations equal ``v1`` (eq. 33); the torque is then eq. (35),
     ``tau = M21tilde v1 + h2tilde + phi2tilde``, computed here as
-    ``M21 v1 + M22 v2 + h2 + phi2`` (equal, since M12 M12^+ = I).
+    ``M21 v1 + M22 v2 + h2 + phi2`` (equal, since M12 M12^+ = I; derivation:
+    docs/derivations.md, section 2 ("Non-collocated PFL")).
 
     When m > l the minimum-norm v2 leaves the (m - l)-dimensional null space
     of M12 free; ``posture`` adds ``(I - M12^+ M12) w`` with

@@ -25,9 +25,30 @@ class ArctanReference(Reference):
 
     For n-link systems, each active joint i gets its own amplitude
     ``alpha[i]`` and is driven by ``driver @ q1dot`` (default: the sum of the
-    passive velocities), times ``gain`` (1/s: 1 gives the paper's law).
+    passive velocities), times ``gain`` (in s: 1 gives the paper's law):
+    ``q2d = 2 alpha / pi * atan(gain * driver q1dot)``.
     As a feedback function of the state it has no known derivatives: use it
     with the realizable outer loop (55).
+
+    Parameters
+    ----------
+    system
+        The system; the reference has one entry per active joint (m).
+    alpha
+        Stroke amplitude (rad): q2d stays within ``(-alpha, alpha)``; a
+        non-negative scalar, or one per active joint (m,).
+    gain
+        Gain on the drive ``driver q1dot`` (s/rad, so that the arctan's
+        argument is dimensionless; 1 gives the paper's eq. 53).
+    driver
+        Weights (m, l) of the passive velocities driving each active joint
+        (default: all ones, the sum of the passive velocities).
+
+    Raises
+    ------
+    InputError
+        ``alpha`` negative or of the wrong shape, ``gain`` not finite, or
+        ``driver`` not a finite (m, l) array.
     """
 
     has_derivatives = False

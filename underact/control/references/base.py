@@ -33,7 +33,29 @@ class Reference(ABC):
 
     @abstractmethod
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The desired position, velocity and acceleration of the output."""
+        """The desired position, velocity and acceleration of the output.
+
+        Parameters
+        ----------
+        t
+            Time (s).
+        q
+            Joint positions of the whole robot (n,), in model order (rad, or
+            m), or a stack (N, n) for references that accept one (underact's
+            references of the state do).
+        v
+            Joint velocities of the same shape (rad/s, or m/s).
+
+        Returns
+        -------
+        position, velocity, acceleration : numpy.ndarray
+            The desired output (``size``,) and its first two time
+            derivatives (rad, rad/s, rad/s^2 for angles), or one row per state
+            (N, ``size``) for a stack; a part that is the same for every
+            state may be (``size``,). For a reference without derivatives
+            (``has_derivatives = False``) velocity and acceleration are
+            zeros, not derivatives.
+        """
 
     def evaluate(self, t: float, q: np.ndarray, v: np.ndarray,
                  M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -46,6 +68,31 @@ class Reference(ABC):
         :class:`InputError`. underact's references of the state (constant,
         arctan, energy shaping, homoclinic) override it, skipping the check
         and, where they need M, reusing the controller's.
+
+        Parameters
+        ----------
+        t
+            Time (s).
+        q
+            Joint positions (n,) or a stack (N, n), checked float arrays
+            (rad, or m).
+        v
+            Joint velocities of the same shape (rad/s, or m/s).
+        M
+            Mass matrix M(q) of eq. (3), (n, n), or a stack (N, n, n)
+            (kg m^2 for revolute joints); underact's references also take
+            None, and compute M themselves where they need it.
+
+        Returns
+        -------
+        position, velocity, acceleration : numpy.ndarray
+            As for the call: each (``size``,) or (N, ``size``), as floats.
+
+        Raises
+        ------
+        InputError
+            (This default.) The call does not return three parts of numbers
+            of shape (``size``,) or (N, ``size``).
         """
         output = self(t, q, v)
         try:
@@ -70,6 +117,17 @@ class ConstantReference(Reference):
     """A set point: the position is constant, velocity and acceleration zero.
 
     With a constant reference, (15) reduces to (55) and (38) to (56).
+
+    Parameters
+    ----------
+    position
+        The set point of the output joints (rad, or m): a scalar for one
+        joint, or a vector whose length sets ``size``.
+
+    Raises
+    ------
+    InputError
+        ``position`` is not a non-empty vector of finite numbers.
     """
 
     def __init__(self, position) -> None:
@@ -88,7 +146,25 @@ class ConstantReference(Reference):
 
 
 class TimeReference(Reference):
-    """A trajectory of time: ``function(t) -> (position, velocity, acceleration)``."""
+    """A trajectory of time: ``function(t) -> (position, velocity, acceleration)``.
+
+    Parameters
+    ----------
+    function
+        ``function(t)`` of the time (s), returning the desired position,
+        velocity and acceleration of the output joints, each a scalar or
+        ``size`` numbers (rad, rad/s, rad/s^2 for angles). They should be
+        true derivatives: the tracking outer loops (15)/(38) feed them
+        forward.
+    size
+        The number of output joints (m for :class:`~underact.CollocatedPFL`,
+        l for :class:`~underact.NonCollocatedPFL`).
+
+    Notes
+    -----
+    The call raises :class:`InputError` when ``function`` does not return
+    three parts of numbers; the shapes are checked by :meth:`evaluate`.
+    """
 
     def __init__(self, function: Callable[[float], tuple], size: int) -> None:
         self.function = function

@@ -19,54 +19,55 @@ __all__ = ["EnergyShapingReference"]
 
 class EnergyShapingReference(Reference):
     """The arctan law (53) for the active joints, gated by the energy still
-    missing and phased by the passive momentum (collocated swing-up).
+    missing and phased by the passive momentum (collocated swing-up):
 
     ``q2d = center + 2 alpha / pi * atan(gain * e * (D(q) u / w0 + nudge))``
 
-    * ``u = q1dot + M11^-1 M12 q2dot = M11^-1 p1`` is the *locked velocity*:
-      the passive velocity left if the active joints stopped dead. By eq. (1)
-      ``d/dt (M11 q1dot + M12 q2dot)`` holds no ``q2dd``, so u, unlike q1dot,
-      does not jump when the active joints stroke. On q1dot, the arctan of
-      (53) fights its own reaction (a fast stroke of q2 kicks q1dot back
-      through M12, eq. 12) and pumps slowly; on u it switches cleanly at the
-      ends of each swing.
-    * ``e = (E_goal - E_lock) / (E_goal - E_low)`` is the energy still
-      missing: ``E_lock = 1/2 p1^T M11^-1 p1 + V(q)`` is the energy of the
-      passive joints with the active ones locked (the actuator adds or
-      removes the rest, ``1/2 q2dot^T M22bar q2dot``, at will) and ``E_low``
-      the potential of the passive joints hanging below ``center``. Far below
-      the goal the law pumps like (53); as ``e -> 0`` the reference returns
-      to ``center`` and the system coasts up the homoclinic orbit of the
-      goal; above the goal energy (``e < 0``) it brakes.
-    * ``D(q)`` (m x l) is the pumping direction, from gravity with the active
-      joints at ``center``: ``-phi2bar psi^T / |psi|^2`` with
-      ``psi = M11^-1 phi1`` and ``phi2bar`` of eq. (8), scaled to unit norm
-      where the passive joints hang. Gravity turns the locked velocity at
-      ``du/dt ~ -psi``, so moving the reference with ``D u`` moves the active
-      joints along ``phi2bar``, the torque that holds them against gravity:
-      positive work on the passive joints. For the Acrobot D = +1 throughout
-      (the sign of (53)); for the Pendubot D = -1 while link 2 hangs below
-      its pivot, and it changes sign, smoothly, as link 2 crosses the
-      horizontal, past which pushing the pivot sideways acts the other way.
-    * ``nudge`` is the kick a law that needs one gives itself: at exact rest
-      u = 0 and a law of the state alone would never move. It offsets the
-      drive by a constant, small beside ``D u / w0`` once the system swings.
+    with ``u = M11^-1 p1`` the locked velocity (``p1 = M11 q1dot + M12 q2dot``),
+    ``e`` the energy still missing (:meth:`energy_deficit`: 1 with the passive
+    joints hanging still, 0 at the goal energy, negative above it, where the
+    law brakes) and ``D(q)``
+    (m, l) the pumping direction from gravity (:meth:`pumping_direction`);
+    ``nudge`` starts the law from exact rest, where u = 0. Derivation:
+    docs/derivations.md, section 5 ("Energy-shaping reference").
 
     Parameters
     ----------
     system
-        The system.
+        The system (any l and m; the active joints need gravitational
+        coupling to the passive ones).
     alpha
-        Stroke amplitude of the active joints (rad), a scalar or one per
-        active joint.
+        Stroke amplitude of the active joints about ``center`` (rad), a
+        non-negative scalar or one per active joint (m,).
     goal
-        The goal configuration: its potential energy is the target.
+        The goal configuration (n,) (rad, or m): its potential energy is the
+        target E_goal.
     gain
         Dimensionless gain on ``e D u / w0``, with ``w0 = sqrt(g / L)``.
     center
-        Posture the active joints stroke about (default: the goal's).
+        Posture (m,) the active joints stroke about (rad, or m; default: the
+        goal's).
     nudge
         Constant added to the drive (dimensionless, as ``D u / w0``).
+
+    Attributes
+    ----------
+    goal_energy : float
+        E_goal, the potential energy of ``goal`` (J).
+    pumping_configuration : numpy.ndarray
+        Where the passive joints hang with the active ones at ``center`` (n,).
+    energy_range : float
+        E_goal - E_low, E_low the potential energy there (J).
+    w0 : float
+        The natural frequency sqrt(g / L) (rad/s).
+
+    Raises
+    ------
+    InputError
+        ``goal`` is not n finite numbers, ``alpha``, ``gain``, ``center`` or
+        ``nudge`` malformed, the goal's potential energy is not above that of
+        the pumping configuration (no energy to pump), or the active joints
+        have no gravitational coupling to the passive ones at ``center``.
 
     Notes
     -----
@@ -136,7 +137,28 @@ class EnergyShapingReference(Reference):
 
     def energy_deficit(self, q: np.ndarray, v: np.ndarray) -> float | np.ndarray:
         """(E_goal - E_lock) / (E_goal - E_low): 1 with the passive joints
-        hanging still below ``center``, 0 at the goal energy."""
+        hanging still below ``center``, 0 at the goal energy.
+
+        ``E_lock = 1/2 p1^T M11^-1 p1 + V(q)`` is the energy of the passive
+        joints with the active ones locked (docs/derivations.md, section 5).
+
+        Parameters
+        ----------
+        q
+            Joint positions (n,), or a stack (N, n) (rad, or m).
+        v
+            Joint velocities of the same shape (rad/s, or m/s).
+
+        Returns
+        -------
+        float or numpy.ndarray
+            The dimensionless deficit e, or one per state (N,).
+
+        Raises
+        ------
+        InputError
+            ``q`` and ``v`` are not (n,) or (N, n) arrays of one shape.
+        """
         q, v = checked_states(self.system, q, v)
         locked = rows_of(lambda qi, vi: np.float64(self._locked(qi, vi)[1]), q, v)
         return (self.goal_energy - locked) / self.energy_range
@@ -149,6 +171,22 @@ class EnergyShapingReference(Reference):
         Near that configuration phi1 and phi2bar vanish together and D tends
         to its value there; elsewhere D varies smoothly (through zero, for
         the Pendubot, where link 2 crosses the horizontal).
+
+        Parameters
+        ----------
+        q
+            One configuration (n,) (rad, or m); only its passive entries are
+            read (the active joints are taken at ``center``).
+
+        Returns
+        -------
+        numpy.ndarray
+            D (m, l), dimensionless.
+
+        Raises
+        ------
+        InputError
+            ``q`` is not n finite numbers.
         """
         direction = self._gravity_ratio(self.system.check_state(q)[0])
         return self._rest if direction is None else direction / self._rest_norm

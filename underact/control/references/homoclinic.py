@@ -18,59 +18,56 @@ __all__ = ["HomoclinicReference"]
 
 class HomoclinicReference(Reference):
     """A passive-joint set point that steers the zero dynamics (50) onto the
-    homoclinic orbit of the goal (non-collocated swing-up).
-
-    With the passive joint held at its goal value q1*, the active joint moves
-    by the zero dynamics (50); for the Acrobot that is eq. (57), with a saddle
-    at the goal (q2 = 0) and a center at q2 = pi. Only the saddle's homoclinic
-    orbit leads to the goal, so holding q1* with (56) alone (section 3.3)
-    balances only for lucky gains: the rise of link 1 leaves the zero
-    dynamics at an arbitrary energy, and q2 then spins, or swings around the
-    center, for good. This reference moves the set point to correct that
-    energy:
+    homoclinic orbit of the goal (non-collocated swing-up):
 
     ``q1d = q1* + s * 2 alpha / pi * atan(gain * e * (u / w0 + nudge))``
 
-    * (50) reads ``a(q2) q2dd + b(q2) q2dot^2 + c(q2) = 0`` (``a = M12``,
-      ``b`` from h1, ``c = phi1``, all at q1 = q1*) and conserves
-      ``H = 1/2 mu (p1 / a)^2 + W(q2)`` with ``mu = exp(int 2 b / a)`` and
-      ``W = int mu c / a`` (for the Acrobot ``mu = a^2``: ``H = 1/2 p1^2 + W``
-      with ``p1 = M11 q1dot + M12 q2dot`` the passive momentum). ``e`` is
-      ``(H* - H) / (H* - min W)``, 0 on the homoclinic orbit (``H* = W`` at
-      the goal).
-    * ``u = p1 / M11`` is the passive locked velocity, as in
-      :class:`EnergyShapingReference`. Off the set point, gravity changes H
-      at ``-p1 (dphi1/dq1) (q1 - q1*) - c M11 q1dot`` (Acrobot), and a set
-      point moved along ``e u`` makes both terms drive H towards H* when
-      ``s = sign(-dphi1/dq1)`` at the goal (+1 at an inverted one).
-    * ``nudge``, as in :class:`EnergyShapingReference`, moves the law off a
-      rest where the passive joint already sits at q1* (the Pendubot hanging
-      straight, whose elbow is at its goal). That is not enough to swing the
-      Pendubot up: it stalls near hanging, which is why
-      :func:`underact.swing_up` refuses the non-collocated method when the
-      passive joint is not at the base. From the Acrobot's hanging rest the
-      rise of link 1 alone sets the zero dynamics going.
+    with q1* the goal's passive position, ``e = (H* - H) / (H* - min W)`` the
+    deficit of the conserved energy H of (50) (:meth:`zero_dynamics_energy`;
+    0 on the homoclinic orbit), ``u = p1 / M11`` the passive locked velocity
+    and ``s = sign(-dphi1/dq1)`` at the goal. Holding q1* with (56) alone
+    balances only for lucky gains; this moves the set point to correct the
+    energy. Derivation: docs/derivations.md, section 6 ("Homoclinic reference").
 
     Parameters
     ----------
     system
-        The system: one passive and one active joint (only then is (50) one
-        second-order equation with a conserved H).
+        The system: one passive and one active joint, an angle (only then is
+        (50) one second-order equation with a conserved H).
     alpha
         Largest offset of the set point from q1* (rad).
     goal
-        The goal configuration (a saddle of the zero dynamics).
+        The goal configuration (n,) (a saddle of the zero dynamics).
     gain
         Dimensionless gain on ``e u / w0``, with ``w0 = sqrt(g / L)``.
     nudge
-        Constant added to the drive ``u / w0``.
+        Constant added to the drive ``u / w0`` (dimensionless): it moves the
+        law off a rest where the passive joint already sits at q1*.
     samples
         Grid points over one turn of q2 for ``a``, ``mu`` and ``W``.
+
+    Attributes
+    ----------
+    depth : float
+        H* - min W, the energy range e is scaled by (H* = 0 at the goal).
+    sign : float
+        s, +1 or -1.
+    w0 : float
+        The natural frequency sqrt(g / L) (rad/s).
+
+    Raises
+    ------
+    InputError
+        Not one passive joint and one active angle, malformed ``alpha``,
+        ``gain``, ``nudge`` or ``goal``, or a goal that is not a saddle of
+        (50) (H has no lower level to steer from).
 
     Notes
     -----
     A feedback function of the state with no known derivatives: use it with
-    the realizable outer loop (56).
+    the realizable outer loop (56). The nudge does not swing the Pendubot up
+    (it stalls near hanging), which is why :func:`underact.swing_up` refuses
+    the non-collocated method when the passive joint is not at the base.
     """
 
     has_derivatives = False
@@ -135,7 +132,25 @@ class HomoclinicReference(Reference):
         return 1.0 if up < down else -1.0
 
     def zero_dynamics_energy(self, q: np.ndarray, v: np.ndarray) -> float | np.ndarray:
-        """H of (50) at (q, v), 0 on the goal's homoclinic orbit."""
+        """H of (50) at (q, v), 0 on the goal's homoclinic orbit.
+
+        ``H = 1/2 mu (p1 / a)^2 + W(q2)`` with ``p1 = M11 q1dot + M12 q2dot``
+        and a, mu, W tabulated at q1 = q1* (docs/derivations.md, section 6).
+
+        Parameters
+        ----------
+        q
+            Joint positions (n,), or a stack (N, n), as float arrays (rad);
+            q2 is read modulo 2 pi. Not checked.
+        v
+            Joint velocities of the same shape (rad/s).
+
+        Returns
+        -------
+        float or numpy.ndarray
+            H in 1/s^2 (mu is normalized to 1 at the goal), or one per
+            state (N,).
+        """
         return rows_of(lambda qi, vi: np.float64(self._energy_and_velocity(qi, vi)[0]), q, v)
 
     def _energy_and_velocity(self, q: np.ndarray, v: np.ndarray,
