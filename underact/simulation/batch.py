@@ -30,6 +30,26 @@ def control_batch(controller: Controller, t: float, Q: np.ndarray, V: np.ndarray
     :class:`LQR`, and a :class:`Supervisor` of those, whose per-state mode is
     ``balancing`` (a boolean array, updated in place; all False when None).
 
+    Parameters
+    ----------
+    controller
+        An underact :class:`Controller` with a batched law.
+    t
+        Time (s), the same for every state.
+    Q, V
+        Positions and velocities (N, n) (rad, rad/s), finite.
+    dynamics
+        The :class:`~underact.model.batch.BatchDynamics` of the controller's
+        system (or of one with the same n), which supplies M and h + phi.
+    balancing
+        A Supervisor's per-state mode (N,) (True: balancing), updated in
+        place; None starts every state in swing-up.
+
+    Returns
+    -------
+    numpy.ndarray
+        Saturated torques (N, m) (N m).
+
     Raises
     ------
     InputError
@@ -55,7 +75,19 @@ def _require_controller(controller) -> None:
 @dataclass
 class BatchTrajectory:
     """N closed-loop runs sampled together: ``t`` (T,), ``q``/``v`` (T, N, n),
-    ``tau`` (T, N, m), ``balancing`` (T, N) for a Supervisor (else all False)."""
+    ``tau`` (T, N, m), ``balancing`` (T, N) for a Supervisor (else all False).
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Sample times (T,) (s).
+    q, v : numpy.ndarray
+        Positions and velocities (T, N, n) (rad, rad/s), run k in column k.
+    tau : numpy.ndarray
+        Torques (T, N, m) applied from each sample on (N m).
+    balancing : numpy.ndarray
+        Whether each run is balancing at each sample (T, N), bool.
+    """
 
     t: np.ndarray
     q: np.ndarray
@@ -78,12 +110,41 @@ def simulate_batch(system: System, controller: Controller, Q0, V0, duration: flo
     :func:`underact.simulate` (control every ``dt``).
 
     Samples are kept every ``record_every`` steps (and at the end) to bound
-    memory: 1,000 runs of 10 s at dt = 1 ms would need 640 MB otherwise.
+    memory: 1,000 runs of 10 s at dt = 1 ms would need 640 MB otherwise for
+    the three-link gymnast (n = 3, m = 2), 400 MB for the Acrobot.
+
+    Parameters
+    ----------
+    system
+        The plant, also the system the dynamics terms are computed for.
+    controller
+        An underact :class:`Controller` with a batched law (CollocatedPFL,
+        NonCollocatedPFL, LQR, or a Supervisor of those); it is reset
+        first.
+    Q0, V0
+        Initial states, one run per row (N, n) (rad, rad/s).
+    duration
+        Simulated time (s), a whole number of steps ``dt``.
+    dt
+        Integration and control step (s).
+    record_every
+        Keep one sample every this many steps (a positive integer), plus
+        the last.
+    threads
+        C++ threads for Pinocchio's batched calls (default: every core).
+
+    Returns
+    -------
+    BatchTrajectory
+        The kept samples of every run.
 
     Raises
     ------
     SimulationError
         A run became non-finite; the message names the run index and time.
+    InputError
+        Bad states, steps, ``record_every`` or ``threads``, or a controller
+        without a batched law or for another system size.
     """
     check_controller(controller, check_system(system))
     _require_controller(controller)
@@ -112,7 +173,25 @@ def simulate_batch(system: System, controller: Controller, Q0, V0, duration: flo
 
 
 def rk4_batch_step(dynamics: BatchDynamics, Q, V, tau, h):
-    """One classical RK4 step of every row of (Q, V) under torques ``tau``."""
+    """One classical RK4 step of every row of (Q, V) under torques ``tau``.
+
+    Parameters
+    ----------
+    dynamics
+        The :class:`~underact.model.batch.BatchDynamics` whose
+        ``accelerations`` give qdd (damping included).
+    Q, V
+        Stacked states (N, n) (rad, rad/s).
+    tau
+        Active torques (N, m), held over the step (N m).
+    h
+        Step length (s).
+
+    Returns
+    -------
+    Q_next, V_next : numpy.ndarray
+        The states after ``h``, new arrays (N, n).
+    """
     acc = dynamics.accelerations
     A1 = acc(Q, V, tau)
     Q2, V2 = Q + 0.5 * h * V, V + 0.5 * h * A1

@@ -15,7 +15,24 @@ __all__ = ["SwingUpResult", "evaluate_swing_up"]
 
 @dataclass(frozen=True)
 class SwingUpResult:
-    """Did a run swing up and stay balanced?"""
+    """Did a run swing up and stay balanced? (:func:`evaluate_swing_up`)
+
+    Attributes
+    ----------
+    success : bool
+        Every joint within the tolerance of the goal for the last ``hold``
+        seconds, in a run at least ``hold`` long.
+    swing_up_time : float or None
+        Time (s) of the first sample in the ``"balance"`` mode (the switch to
+        balance of a :class:`~underact.Supervisor`); None if never.
+    final_error : float
+        Largest |q - goal| over the last ``hold`` seconds, angles wrapped to
+        [-pi, pi) (rad, or m for a prismatic joint).
+    peak_torque : numpy.ndarray
+        max |tau| per active joint over the run (m,) (N m).
+    saturated_fraction : float
+        Fraction of the samples at which the controller clipped its torque.
+    """
 
     success: bool
     swing_up_time: float | None
@@ -34,7 +51,34 @@ class SwingUpResult:
 def evaluate_swing_up(system: System, trajectory, goal=None, hold: float = 3.0,
                       tolerance: float = 0.05) -> SwingUpResult:
     """Success means every joint within ``tolerance`` (rad) of ``goal`` for
-    the last ``hold`` seconds of the run."""
+    the last ``hold`` seconds of the run.
+
+    Parameters
+    ----------
+    system
+        The system the trajectory is of.
+    trajectory
+        A :class:`~underact.Trajectory` of it (n joints).
+    goal
+        The goal configuration (n,) (default: ``system.upright_configuration()``).
+    hold
+        Seconds at the end of the run that must all be within ``tolerance``
+        (>= 0); a run shorter than ``hold`` fails.
+    tolerance
+        Largest wrapped |q - goal| per joint (rad, or m), > 0.
+
+    Returns
+    -------
+    SwingUpResult
+        Success, the switch time to balance, the final error, the peak
+        torque and the fraction of saturated samples.
+
+    Raises
+    ------
+    InputError
+        A bad goal, hold or tolerance, or a trajectory with another number
+        of joints than ``system``.
+    """
     check_system(system)
     goal = system.upright_configuration() if goal is None else system.check_state(goal)[0]
     hold, tolerance = nonnegative_number(hold, "hold"), positive_number(tolerance, "tolerance")

@@ -41,9 +41,29 @@ def simulate(
         called first when it has one, and its ``mode`` attribute, when
         present, is recorded.
     q0, v0
-        Initial state (angles in radians).
+        Initial state: positions (n,) (rad, or m for a prismatic joint) and
+        velocities (n,) (rad/s, or m/s), in model order.
+    duration
+        Simulated time (s), a whole number of steps ``dt`` (1 to 1e8 of
+        them); the trajectory ends at t = ``duration``.
+    dt
+        Sampling step (s), > 0: one trajectory row per ``dt``.
+    control_dt
+        Controller sampling period (s), a whole multiple of ``dt`` (default
+        None: ``dt``). The torque is held constant between samples.
+    substeps
+        RK4 steps per ``dt`` (a positive integer, default 1): each of length
+        ``dt / substeps``, with the torque held.
     progress
         Show a progress bar (tqdm) for long runs.
+
+    Returns
+    -------
+    Trajectory
+        ``round(duration / dt) + 1`` samples: t, q, v, the applied tau, the
+        controller's ``mode`` (``""`` without one) and whether the
+        controller's ``saturation_count`` rose at the control call whose
+        torque the sample holds.
 
     Raises
     ------
@@ -118,7 +138,28 @@ def _control(controller, t: float, q: np.ndarray, v: np.ndarray, m: int) -> np.n
 def rk4_step(system: System, q, v, tau, h, stages):
     """One classical Runge-Kutta step of (q, v)' = (v, qdd(q, v, tau)):
     the next (q, v) as new arrays, and whether they are finite. ``stages``
-    holds six work buffers (n,)."""
+    holds six work buffers (n,).
+
+    Parameters
+    ----------
+    system
+        The plant; its ``accelerations`` give qdd (damping included).
+    q, v
+        The state (n,), float arrays (rad, rad/s).
+    tau
+        Active torques (m,), held over the step (N m).
+    h
+        Step length (s).
+    stages
+        Six float work buffers (n,) for the intermediate states.
+
+    Returns
+    -------
+    q_next, v_next : numpy.ndarray
+        The state after ``h``, new arrays (n,).
+    finite : bool
+        Whether every entry of them is finite.
+    """
     acc = system.accelerations
     to_pin = system.to_pinocchio
     q2, v2, q3, v3, q4, v4 = stages
