@@ -40,7 +40,25 @@ class BatchDynamics:
         return f"BatchDynamics({self.system!r}, threads={self.threads})"
 
     def check_states(self, Q, V) -> tuple[np.ndarray, np.ndarray]:
-        """Q, V as float arrays (N, n); raises :class:`InputError` naming the shape."""
+        """Q, V as float arrays (N, n); raises :class:`InputError` naming the shape.
+
+        Parameters
+        ----------
+        Q
+            Positions (N, n), or one state (n,) (rad, or m).
+        V
+            Velocities of the same shape (rad/s, or m/s).
+
+        Returns
+        -------
+        Q, V : numpy.ndarray
+            Float arrays (N, n) (a single state becomes one row).
+
+        Raises
+        ------
+        InputError
+            Not (N, n) arrays of one shape, or a non-finite entry.
+        """
         n = self.system.n
         Q = np.atleast_2d(np.asarray(Q, dtype=float))
         V = np.atleast_2d(np.asarray(V, dtype=float))
@@ -52,7 +70,19 @@ class BatchDynamics:
         return Q, V
 
     def configurations(self, Q: np.ndarray) -> np.ndarray:
-        """Pinocchio configurations (N, nq) of minimal coordinates Q (N, n)."""
+        """Pinocchio configurations (N, nq) of minimal coordinates Q (N, n).
+
+        Parameters
+        ----------
+        Q
+            Positions (N, n) in minimal coordinates (rad, or m).
+
+        Returns
+        -------
+        numpy.ndarray
+            Configurations (N, ``model.nq``): continuous joints as
+            (cos, sin) pairs.
+        """
         return self.system.coordinates.to_pinocchio_rows(Q)
 
     def _rnea(self, Qp: np.ndarray, V: np.ndarray, A: np.ndarray) -> np.ndarray:
@@ -62,7 +92,21 @@ class BatchDynamics:
         return out
 
     def accelerations(self, Q: np.ndarray, V: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """Forward dynamics (N, n) under active torques ``tau`` (N, m), damping included."""
+        """Forward dynamics (N, n) under active torques ``tau`` (N, m), damping included.
+
+        Parameters
+        ----------
+        Q, V
+            Checked states (N, n) (rad, rad/s).
+        tau
+            Active torques (N, m) (N m), ordered as ``system.active_joints``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Accelerations qdd (N, n) (rad/s^2), by Pinocchio's ABA with the
+            viscous damping subtracted from the generalized force.
+        """
         system = self.system
         full = -system.damping * V
         full[system.blocks.q2] += tau
@@ -71,13 +115,42 @@ class BatchDynamics:
         return out
 
     def gravity(self, Q: np.ndarray, Qp: np.ndarray | None = None) -> np.ndarray:
-        """phi(q) for every state (N, n); ``Qp`` their configurations when known."""
+        """phi(q) for every state (N, n); ``Qp`` their configurations when known.
+
+        Parameters
+        ----------
+        Q
+            Positions (N, n) (rad, or m).
+        Qp
+            Their Pinocchio configurations (N, nq) from :meth:`configurations`,
+            when already computed (default: computed here).
+
+        Returns
+        -------
+        numpy.ndarray
+            Gravity terms phi (N, n) (N m).
+        """
         Qp = self.configurations(Q) if Qp is None else Qp
         zeros = np.zeros_like(Q)
         return self._rnea(Qp, zeros, zeros)
 
     def bias(self, Q: np.ndarray, V: np.ndarray, Qp: np.ndarray | None = None) -> np.ndarray:
-        """h + phi for every state (N, n), viscous damping included."""
+        """h + phi for every state (N, n), viscous damping included.
+
+        Parameters
+        ----------
+        Q, V
+            Checked states (N, n) (rad, rad/s).
+        Qp
+            The Pinocchio configurations of ``Q`` (N, nq), when already
+            computed (default: computed here).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``h + phi`` (N, n) (N m): Coriolis, centrifugal, viscous damping
+            and gravity terms of eqs. (1)-(2).
+        """
         Qp = self.configurations(Q) if Qp is None else Qp
         return self._damped(self._rnea(Qp, V, np.zeros_like(V)), V)
 
@@ -101,15 +174,58 @@ class BatchDynamics:
         return M, base
 
     def mass_matrices(self, Q: np.ndarray, Qp: np.ndarray | None = None) -> np.ndarray:
-        """M(q) for every state (N, n, n), column by column from RNEA."""
+        """M(q) for every state (N, n, n), column by column from RNEA.
+
+        Parameters
+        ----------
+        Q
+            Positions (N, n) (rad, or m).
+        Qp
+            Their Pinocchio configurations (N, nq), when already computed
+            (default: computed here).
+
+        Returns
+        -------
+        numpy.ndarray
+            Mass matrices (N, n, n), eq. (3) (kg m^2 for revolute joints).
+        """
         return self.mass_matrices_and_gravity(Q, Qp)[0]
 
     def mass_matrices_and_gravity(self, Q: np.ndarray, Qp: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """M(q) (N, n, n) and phi(q) (N, n) for every state, sharing the RNEA call at rest."""
+        """M(q) (N, n, n) and phi(q) (N, n) for every state, sharing the RNEA call at rest.
+
+        Parameters
+        ----------
+        Q
+            Positions (N, n) (rad, or m).
+        Qp
+            Their Pinocchio configurations (N, nq), when already computed
+            (default: computed here).
+
+        Returns
+        -------
+        M : numpy.ndarray
+            Mass matrices (N, n, n).
+        phi : numpy.ndarray
+            Gravity terms (N, n) (N m).
+        """
         Qp = self.configurations(Q) if Qp is None else Qp
         return self._mass_and_base(Qp, np.zeros_like(Q))
 
     def terms(self, Q: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(M, h + phi) for every state: what model-based control laws take."""
+        """(M, h + phi) for every state: what model-based control laws take.
+
+        Parameters
+        ----------
+        Q, V
+            Checked states (N, n) (rad, rad/s).
+
+        Returns
+        -------
+        M : numpy.ndarray
+            Mass matrices (N, n, n).
+        bias : numpy.ndarray
+            ``h + phi`` (N, n), viscous damping included (N m).
+        """
         M, bias = self._mass_and_base(self.configurations(Q), V)
         return M, self._damped(bias, V)

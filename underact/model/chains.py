@@ -127,6 +127,43 @@ def planar_chain(
     Playback draws the links of a system loaded from a file only: for that,
     write :func:`planar_chain_urdf` to a file and :func:`underact.load` it.
 
+    Parameters
+    ----------
+    masses
+        Link masses m_i in kg, all positive; their number is n (at least 2).
+    lengths
+        Link lengths l_i in m (joint-to-joint), all positive.
+    com
+        Distance lc_i of each link's centre of mass from its own joint,
+        along the link, in m (default: l_i / 2).
+    inertias
+        Moment of inertia I_i of each link about its centre of mass, about
+        the joint axis, in kg m^2, all positive (default: a thin rod,
+        m_i l_i^2 / 12).
+    passive
+        Index (0-based) of the passive joint, or several; every other joint
+        is active.
+    damping
+        Viscous joint damping in N m s/rad, one value for all joints or one
+        per joint, non-negative.
+    joint_names
+        Names of the n joints (default ``joint1`` ... ``jointn``).
+    name
+        The robot's name (the model's, and in messages).
+    gravity
+        Magnitude of gravity in m/s^2, along -z (default 9.81).
+
+    Returns
+    -------
+    System
+        The chain, with no ``urdf_path`` (it has no file).
+
+    Raises
+    ------
+    InputError
+        As for :func:`planar_chain_urdf`, or a negative or non-finite
+        gravity.
+
     Examples
     --------
     >>> from underact.model.chains import planar_chain
@@ -151,6 +188,38 @@ def acrobot(
     elbow) the Pendubot. Joints are named ``shoulder`` and ``elbow`` as in
     the bundled ``acrobot.urdf``. Strong inertial coupling (30) of the Acrobot holds
     iff ``I2 > m2 lc2 (l1 - lc2)`` (Section 3.3).
+
+    Parameters
+    ----------
+    m1, m2
+        Link masses (kg); Table 1: 1, 1.
+    l1, l2
+        Link lengths (m); Table 1: 1, 1 (l2 sets only the visual).
+    lc1, lc2
+        Distance of each link's centre of mass from its joint (m); Table 1:
+        0.5, 0.5.
+    I1, I2
+        Moments of inertia about the centres of mass (kg m^2); Table 1: 0.2,
+        1.0.
+    passive
+        0 for the Acrobot (passive shoulder), 1 for the Pendubot (passive
+        elbow).
+    damping
+        Viscous joint damping (N m s/rad), one for both joints or one per
+        joint (default 0, as in the paper).
+    gravity
+        Magnitude of gravity in m/s^2 (default 9.8, Table 1).
+
+    Returns
+    -------
+    System
+        The robot, named ``"acrobot"`` (passive=0) or ``"pendubot"``.
+
+    Raises
+    ------
+    InputError
+        Non-positive masses, lengths or inertias, negative damping, a passive
+        index other than 0 or 1.
     """
     return planar_chain([m1, m2], [l1, l2], com=[lc1, lc2], inertias=[I1, I2], passive=passive,
                         damping=damping, joint_names=("shoulder", "elbow"),
@@ -186,10 +255,23 @@ def gymnast_parameters(height: float = 1.70, mass: float = 65.0) -> dict[str, np
     bar for the arms, the shoulder for the trunk), whatever end the table
     measures from.
 
+    Parameters
+    ----------
+    height
+        Stature (m), positive (default 1.70).
+    mass
+        Body mass (kg), positive (default 65).
+
     Returns
     -------
     dict
-        ``masses``, ``lengths``, ``com``, ``inertias``, for :func:`planar_chain`.
+        ``masses`` (kg), ``lengths`` (m), ``com`` (m) and ``inertias``
+        (kg m^2 about each COM), each (3,), for :func:`planar_chain`.
+
+    Raises
+    ------
+    InputError
+        A height or mass that is not positive and finite.
     """
     if not (np.isfinite(height) and height > 0 and np.isfinite(mass) and mass > 0):
         raise InputError(f"height and mass must be positive, got {height} m and {mass} kg")
@@ -206,7 +288,27 @@ def gymnast_parameters(height: float = 1.70, mass: float = 65.0) -> dict[str, np
 
 def gymnast(height: float = 1.70, mass: float = 65.0, gravity: float = 9.81) -> System:
     """The three-link gymnast on the bar (passive hands, active shoulder and
-    hip) of :func:`gymnast_parameters`; the defaults give ``urdf/gymnast.urdf``."""
+    hip) of :func:`gymnast_parameters`; the defaults give ``urdf/gymnast.urdf``.
+
+    Parameters
+    ----------
+    height
+        Stature (m), positive (default 1.70).
+    mass
+        Body mass (kg), positive (default 65).
+    gravity
+        Magnitude of gravity in m/s^2 (default 9.81).
+
+    Returns
+    -------
+    System
+        The gymnast, joints ``hands`` (passive), ``shoulder`` and ``hip``.
+
+    Raises
+    ------
+    InputError
+        A height or mass that is not positive and finite, or a bad gravity.
+    """
     return planar_chain(**gymnast_parameters(height, mass), passive=0,
                         joint_names=("hands", "shoulder", "hip"), name="gymnast", gravity=gravity)
 

@@ -37,6 +37,9 @@ class CouplingReport:
         ``rtol`` times the largest singular value of M seen.
     samples : int
         Configurations evaluated (sampling plus refinement starts).
+    joint_names : tuple of str
+        The system's joint names, in model order (the entries of
+        ``worst_configuration``).
     reason : str
         Why coupling fails ("" when it holds).
     """
@@ -65,7 +68,21 @@ class CouplingReport:
 
 
 def coupling_singular_value(system: System, q: np.ndarray) -> float:
-    """sigma_min(M12(q)), the smallest singular value of the coupling block."""
+    """sigma_min(M12(q)), the smallest singular value of the coupling block.
+
+    Parameters
+    ----------
+    system
+        The system.
+    q
+        A configuration (n,) (rad, or m).
+
+    Returns
+    -------
+    float
+        sigma_min(M12(q)) (kg m^2 for revolute joints); 0 where M12 loses
+        rank l, eq. (30).
+    """
     M = pin.crba(system.model, system.data, system.to_pinocchio(np.asarray(q, dtype=float)))
     M12 = M[np.ix_(system.passive_index, system.active_index)]
     return float(np.linalg.svd(M12, compute_uv=False)[-1])
@@ -93,6 +110,13 @@ def inertial_coupling(
         sigma_min(M12) below ``rtol * max sigma(M)`` counts as rank loss.
     seed
         Seed of the scrambled Sobol sequence.
+
+    Returns
+    -------
+    CouplingReport
+        Whether coupling holds, the smallest sigma_min(M12) found and where.
+        With l > m it fails at once (rank M12 = l is impossible), with no
+        sampling.
 
     Examples
     --------
@@ -145,7 +169,25 @@ def inertial_coupling(
 
 def require_coupling(system: System, **kwargs) -> CouplingReport:
     """Run :func:`inertial_coupling` and raise :class:`CouplingError` on failure,
-    naming the system and the configuration."""
+    naming the system and the configuration.
+
+    Parameters
+    ----------
+    system
+        The system to check.
+    **kwargs
+        ``samples``, ``refine``, ``rtol``, ``seed`` of :func:`inertial_coupling`.
+
+    Returns
+    -------
+    CouplingReport
+        The report, which holds.
+
+    Raises
+    ------
+    CouplingError
+        Strong inertial coupling (30) fails.
+    """
     report = inertial_coupling(system, **kwargs)
     if not report.holds:
         raise CouplingError(

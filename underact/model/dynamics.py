@@ -34,7 +34,16 @@ class Blocks:
     for one state (``x`` of shape (n,), ``M`` (n, n)) or a stack of them
     ((N, n), (N, n, n)): every indexer starts with ``...``. Contiguous index
     sets become slices, so the blocks of the hot paths are views rather than
-    fancy-indexed copies.
+    fancy-indexed copies. Build one with :meth:`from_indices`.
+
+    Attributes
+    ----------
+    q1, q2 : tuple
+        Indexers of the passive (l entries) and active (m entries) parts of a
+        vector (..., n).
+    M11, M12, M21, M22 : tuple
+        Indexers of the blocks (l, l), (l, m), (m, l), (m, m) of a matrix
+        (..., n, n), eq. (3).
     """
 
     q1: tuple
@@ -46,7 +55,21 @@ class Blocks:
 
     @classmethod
     def from_indices(cls, passive: np.ndarray, active: np.ndarray) -> Blocks:
-        """The indexers of a partition: ``passive`` and ``active`` joint indices."""
+        """The indexers of a partition: ``passive`` and ``active`` joint indices.
+
+        Parameters
+        ----------
+        passive
+            Indices (l,) of the passive joints q1 into ``q``/``v``, in model
+            order.
+        active
+            Indices (m,) of the active joints q2.
+
+        Returns
+        -------
+        Blocks
+            The indexers; consecutive index sets become slices.
+        """
         return cls((Ellipsis, selector(passive)), (Ellipsis, selector(active)),
                    _block(passive, passive), _block(passive, active),
                    _block(active, passive), _block(active, active))
