@@ -22,7 +22,24 @@ __all__ = ["jacobian", "classify", "Equilibrium", "find_equilibria"]
 
 def jacobian(zero_dynamics: ZeroDynamics, x, t: float = 0.0, step: float = 1e-6) -> np.ndarray:
     """d f / d x at ``x`` by central differences (step ``step`` times
-    max(1, |x_i|); error ~1e-9 relative for the smooth fields here)."""
+    max(1, |x_i|); error ~1e-9 relative for the smooth fields here).
+
+    Parameters
+    ----------
+    zero_dynamics
+        The vector field f(t, x).
+    x
+        The state (dimension,) to linearize at.
+    t
+        Time (s) at which f is frozen.
+    step
+        Relative finite-difference step.
+
+    Returns
+    -------
+    numpy.ndarray
+        The Jacobian (dimension, dimension), column i the derivative in x_i.
+    """
     x = np.asarray(x, dtype=float)
     d = x.size
     J = np.empty((d, d))
@@ -49,6 +66,30 @@ def classify(eigenvalues, tol: float = 1e-6) -> tuple[str, str, bool]:
     - otherwise the linearization is inconclusive (the remark after
       Theorem 1): ``"center"`` when every eigenvalue is nonzero and purely
       imaginary, ``"non-hyperbolic"`` else; stability ``"inconclusive"``.
+
+    Parameters
+    ----------
+    eigenvalues
+        The eigenvalues of the Jacobian at the equilibrium (complex numbers,
+        a non-empty sequence).
+    tol
+        Relative tolerance (>= 0) for an eigenvalue to count as on the
+        imaginary axis (and for its imaginary part to count as nonzero).
+
+    Returns
+    -------
+    kind : str
+        ``"stable node"``, ``"saddle"``, ``"center"``, ... as above.
+    stability : str
+        ``"asymptotically stable"``, ``"unstable"`` or ``"inconclusive"``.
+    hyperbolic : bool
+        No eigenvalue on the imaginary axis.
+
+    Raises
+    ------
+    InputError
+        The eigenvalues are not a non-empty list of finite numbers, or a
+        negative ``tol``.
     """
     try:
         lam = np.asarray(eigenvalues, dtype=complex).reshape(-1)
@@ -149,9 +190,30 @@ def find_equilibria(
     state holds positions and their derivatives. Roots are deduplicated
     modulo 2 pi in the angles and sorted.
 
+    Parameters
+    ----------
+    zero_dynamics
+        The vector field, eq. (27) or (50).
+    t
+        Time (s) at which the field is frozen (it is autonomous for a
+        constant or feedback reference).
+    starts
+        Starting values per internal joint position (a positive integer):
+        ``starts ** k`` root searches for k internal joints.
+    tol
+        A root is kept where ``|f| <= tol`` times the size of the field at
+        its start (at least 1).
+
     Returns
     -------
     list of Equilibrium
+        Each distinct equilibrium, angles wrapped to (-pi, pi], with its
+        Jacobian, eigenvalues and classification (:func:`classify`).
+
+    Raises
+    ------
+    InputError
+        ``starts`` not a positive integer or ``t`` not finite.
     """
     zd = zero_dynamics
     starts = positive_integer(starts, "starts")

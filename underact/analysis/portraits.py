@@ -19,7 +19,20 @@ __all__ = ["PhasePortrait", "phase_portrait"]
 
 @dataclass(frozen=True)
 class PhasePortrait:
-    """Trajectories of the zero dynamics, the separatrices of its saddles and its equilibria."""
+    """Trajectories of the zero dynamics, the separatrices of its saddles and its equilibria.
+
+    Attributes
+    ----------
+    zero_dynamics : ZeroDynamics
+        The zero dynamics drawn.
+    trajectories : list of ZeroDynamicsResponse
+        A forward (and, with ``backward``, a backward) solution from each
+        initial state.
+    separatrices : list of ZeroDynamicsResponse
+        The stable and unstable manifolds of the saddles.
+    equilibria : list of Equilibrium
+        The equilibria, classified.
+    """
 
     zero_dynamics: ZeroDynamics = field(repr=False)
     trajectories: list[ZeroDynamicsResponse]
@@ -49,6 +62,42 @@ def phase_portrait(
     the separatrices of the portrait. ``bound`` stops a curve leaving the
     window (see :func:`integrate`). Angles are left unwrapped; plot them on
     the cylinder with :meth:`ZeroDynamicsResponse.wrapped`.
+
+    Parameters
+    ----------
+    zero_dynamics
+        The vector field, eq. (27) or (50).
+    initial_states
+        Starts, one state (dimension,) or rows (k, dimension).
+    duration
+        Integration time of each start, each way (s), > 0.
+    backward
+        Integrate backward from each start too.
+    bound
+        Largest |x_i| of the non-angle entries before a curve stops (None:
+        no bound).
+    equilibria
+        The equilibria, when already known (default: :func:`find_equilibria`
+        at t = 0).
+    separatrices
+        Trace the stable and unstable manifolds of every saddle.
+    separatrix_duration
+        Integration time of each separatrix beyond leaving its saddle (s;
+        default ``duration``).
+    samples
+        Output times per trajectory (four times as many per separatrix).
+
+    Returns
+    -------
+    PhasePortrait
+        The trajectories, separatrices and equilibria.
+
+    Raises
+    ------
+    InputError
+        A non-positive ``duration``, or a start of the wrong size.
+    SimulationError
+        An integration fails.
     """
     zd = zero_dynamics
     duration = positive_number(duration, "duration")

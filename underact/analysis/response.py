@@ -21,6 +21,18 @@ class ZeroDynamicsResponse:
 
     ``kind`` is ``"trajectory"``, ``"stable manifold"`` or
     ``"unstable manifold"`` (separatrices of a saddle).
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Times (N,) (s), decreasing for a backward solution.
+    x : numpy.ndarray
+        States (N, dimension), ordered as ``zero_dynamics.state_names``;
+        angles unwrapped.
+    zero_dynamics : ZeroDynamics
+        The zero dynamics solved.
+    kind : str
+        What the curve is, for plotting.
     """
 
     t: np.ndarray
@@ -29,7 +41,18 @@ class ZeroDynamicsResponse:
     kind: str = "trajectory"
 
     def wrapped(self, lower: float = -np.pi) -> np.ndarray:
-        """``x`` with its angles wrapped to ``[lower, lower + 2 pi)``."""
+        """``x`` with its angles wrapped to ``[lower, lower + 2 pi)``.
+
+        Parameters
+        ----------
+        lower
+            Lower end of the window (rad, default -pi).
+
+        Returns
+        -------
+        numpy.ndarray
+            A copy of ``x`` (N, dimension) with the angle entries wrapped.
+        """
         return self.zero_dynamics.wrap(self.x, lower)
 
 
@@ -54,10 +77,40 @@ def integrate(
     method where the jerk equation (54) stiffens (large q1dot flattens the
     arctan and shrinks its jerk coefficient).
 
+    Parameters
+    ----------
+    zero_dynamics
+        The vector field, eq. (27) or (50).
+    x0
+        Initial state (dimension,), ordered as ``zero_dynamics.state_names``.
+    t_final
+        End time (s); below ``t0`` to integrate backward.
+    t0
+        Start time (s).
+    samples
+        Number of evenly spaced output times from ``t0`` to ``t_final``
+        (default None: the solver's own steps).
+    bound
+        Largest |x_i| of the non-angle entries (in their units, rad/s...)
+        before the integration stops (default None, or inf: no bound).
+    rtol, atol
+        Relative and absolute tolerances of LSODA.
+    kind
+        Label of the curve (``"trajectory"``, ``"stable manifold"`` or
+        ``"unstable manifold"``), copied to the result.
+
+    Returns
+    -------
+    ZeroDynamicsResponse
+        The solution, ending early where it leaves ``bound``.
+
     Raises
     ------
     SimulationError
         The solver fails (the message names the time and state reached).
+    InputError
+        ``x0`` is not ``dimension`` finite numbers, a non-finite time, a bad
+        ``samples`` or ``bound``, or a reference the zero dynamics refuse.
     """
     t0, t_final = finite_number(t0, "t0"), finite_number(t_final, "t_final")
     x0 = finite_vector(x0, zero_dynamics.dimension, f"x0 = {list(zero_dynamics.state_names)}")

@@ -19,11 +19,10 @@ hand-written formulas, so they hold for any URDF.
 
 A reference that is a feedback function of the state, such as the swing-up
 law (53) ``q2d = 2 alpha/pi atan(q1dot)``, raises the order of the collocated
-zero dynamics (eq. 54): q2d_dot contains q1ddot and q2d_ddot the jerk, so
-the state is (q1, q1dot, q1ddot) and (27), linear in the jerk, is solved for
-it. The derivatives of the reference are analytic for
-:class:`~underact.ArctanReference` and central finite differences otherwise
-(see :class:`CollocatedZeroDynamics`).
+zero dynamics (eq. 54): the state is (q1, q1dot, q1ddot) and (27), linear in
+the jerk, is solved for it (see :class:`CollocatedZeroDynamics`). Derivations:
+docs/derivations.md, sections 3 ("Zero dynamics (27) and (50)") and 4
+("Collocated zero dynamics of a feedback reference").
 
 Their solutions (:mod:`underact.analysis.response`), equilibria
 (:mod:`underact.analysis.equilibria`) and phase portraits
@@ -77,6 +76,16 @@ class ZeroDynamics(ABC):
     angles : numpy.ndarray of bool
         Which state entries are angles (revolute or continuous joint
         positions), to be read modulo 2 pi.
+
+    Parameters
+    ----------
+    system
+        The plant.
+    reference
+        The (checked) reference of the linearized output.
+    internal
+        Indices into ``q``/``v`` of the internal joints: the passive ones
+        for the collocated loop, the active ones for the non-collocated one.
     """
 
     order: int
@@ -109,7 +118,27 @@ class ZeroDynamics(ABC):
         return len(self.state_names)
 
     def __call__(self, t: float, x) -> np.ndarray:
-        """The vector field xdot at time ``t`` and state ``x`` (solve_ivp's signature)."""
+        """The vector field xdot at time ``t`` and state ``x`` (solve_ivp's signature).
+
+        Parameters
+        ----------
+        t
+            Time (s).
+        x
+            The zero-dynamics state (``dimension``,), ordered as
+            ``state_names`` (units ``state_units``).
+
+        Returns
+        -------
+        numpy.ndarray
+            xdot (``dimension``,).
+
+        Raises
+        ------
+        InputError
+            ``x`` is not ``dimension`` numbers, or the reference returns a
+            wrong shape or a non-finite value on the manifold.
+        """
         return self._field(float(t), self._state(x))
 
     def _state(self, x) -> np.ndarray:
@@ -131,15 +160,55 @@ class ZeroDynamics(ABC):
 
     @abstractmethod
     def robot_state(self, t: float, x) -> tuple[np.ndarray, np.ndarray]:
-        """The robot's ``(q, v)`` on the manifold at zero-dynamics state ``x``."""
+        """The robot's ``(q, v)`` on the manifold at zero-dynamics state ``x``.
+
+        Parameters
+        ----------
+        t
+            Time (s), at which the reference is evaluated.
+        x
+            The zero-dynamics state (``dimension``,).
+
+        Returns
+        -------
+        q, v : numpy.ndarray
+            Joint positions and velocities (n,), new arrays.
+        """
 
     @abstractmethod
     def from_robot_state(self, t: float, q, v) -> np.ndarray:
-        """The zero-dynamics state of a robot state lying on the manifold."""
+        """The zero-dynamics state of a robot state lying on the manifold.
+
+        Parameters
+        ----------
+        t
+            Time (s).
+        q, v
+            Joint positions and velocities (n,) (rad, rad/s).
+
+        Returns
+        -------
+        numpy.ndarray
+            The zero-dynamics state (``dimension``,).
+        """
 
     def wrap(self, x, lower: float = -np.pi) -> np.ndarray:
         """``x`` (one state or rows of states) with its angles wrapped to
-        ``[lower, lower + 2 pi)``."""
+        ``[lower, lower + 2 pi)``.
+
+        Parameters
+        ----------
+        x
+            One state (``dimension``,) or rows of states (N, ``dimension``).
+        lower
+            Lower end of the window of the angles (rad, default -pi).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``x`` with the entries flagged in ``angles`` wrapped; the others
+            unchanged.
+        """
         return wrap_angles(x, self.angles, lower)
 
     def _assemble(self, q1, v1, q2, v2) -> None:
@@ -195,25 +264,21 @@ class CollocatedZeroDynamics(ZeroDynamics):
     ``q = (q1, q2d)``, ``v = (q1dot, q2d_dot)``: eq. (20) with z = 0.
 
     With a feedback reference ``q2d = f(t, q1, q1dot)`` (e.g. the arctan law
-    (53)), the state is ``(q1, q1dot, q1ddot)``: along the motion
-    ``q2d_dot = f_t + f_q q1dot + f_v q1ddot`` and
-    ``q2d_ddot = a0 + f_v q1dddot``, where ``a0`` collects the terms free of
-    the jerk. Eq. (27) then reads
-    ``(M12 f_v) q1dddot = -(M11 q1ddot + M12 a0 + h1 + phi1)``, linear in the
-    jerk (eq. 54 for the Acrobot), and is solved for it; ``M12 f_v`` must be
-    invertible (l x l). For :class:`~underact.ArctanReference` the derivatives
-    are analytic; for any other feedback reference they are central finite
-    differences of the reference along the curve
-    ``(t + s, q1 + s q1dot + s^2/2 q1ddot, q1dot + s q1ddot)`` (step 1e-4 s,
-    error ~1e-8) and in q1dot (step 1e-5, error ~1e-10). A feedback reference
-    may read t and the passive state only: the active state is q2d itself.
+    (53)), the state is ``(q1, q1dot, q1ddot)`` and (27) is solved for the
+    jerk, ``(M12 f_v) q1dddot = -(M11 q1ddot + M12 a0 + h1 + phi1)`` with
+    ``f_v = df/dq1dot`` (``M12 f_v``, l x l, must be invertible) and ``a0`` the
+    jerk-free part of q2d_ddot: eq. (54) for the Acrobot. The derivatives of f are analytic for
+    :class:`~underact.ArctanReference`, central finite differences otherwise;
+    f may read t and the passive state only. Derivation: docs/derivations.md,
+    section 4 ("Collocated zero dynamics of a feedback reference").
 
     Parameters
     ----------
     system
         The plant.
     reference
-        Reference of the active joints, size m.
+        Reference of the active joints, size m: of time (with derivatives)
+        or a feedback function of t, q1 and q1dot (None: hold them at 0).
 
     Raises
     ------
@@ -321,7 +386,22 @@ class CollocatedZeroDynamics(ZeroDynamics):
     # -- robot state on the manifold ------------------------------------
 
     def robot_state(self, t, x):
-        """``q = (q1, q2d)``, ``v = (q1dot, q2d_dot)``."""
+        """``q = (q1, q2d)``, ``v = (q1dot, q2d_dot)``.
+
+        Parameters
+        ----------
+        t
+            Time (s), at which the reference is evaluated.
+        x
+            The zero-dynamics state (``dimension``,): ``(q1, q1dot)``, or
+            ``(q1, q1dot, q1ddot)`` for a feedback reference.
+
+        Returns
+        -------
+        q, v : numpy.ndarray
+            Joint positions and velocities (n,) on the manifold z = 0, new
+            arrays.
+        """
         x = self._state(x)
         l = self.system.n_passive
         q1, v1 = x[:l], x[l:2 * l]
@@ -336,7 +416,27 @@ class CollocatedZeroDynamics(ZeroDynamics):
         """``(q1, q1dot)``, or ``(q1, q1dot, q1ddot)`` for a feedback reference,
         with q1ddot the acceleration that makes ``q2d_dot`` equal the robot's
         q2dot (least squares when m > l). A robot at rest with
-        ``q2d_dot = 0`` starts with q1ddot = 0."""
+        ``q2d_dot = 0`` starts with q1ddot = 0.
+
+        Parameters
+        ----------
+        t
+            Time (s).
+        q, v
+            Joint positions and velocities (n,) (rad, rad/s); only their
+            passive entries and, for a feedback reference, the active
+            velocities are read.
+
+        Returns
+        -------
+        numpy.ndarray
+            The zero-dynamics state (``dimension``,).
+
+        Raises
+        ------
+        InputError
+            ``q`` or ``v`` is not n finite numbers.
+        """
         q, v = self.system.check_state(q, v)
         q1, v1 = q[self._p], v[self._p]
         if not self._feedback:
@@ -355,7 +455,7 @@ class NonCollocatedZeroDynamics(ZeroDynamics):
     the minimum-norm choice (32) of the paper; when m > l a posture term in
     the null space of M12 (``NonCollocatedPFL(posture=...)``) changes the
     null-space motion and is not modelled here. For the Acrobot with
-    q1d = pi/2 it is eq. (57).
+    q1d = pi/2 it is eq. (57). (Derivation: docs/derivations.md, section 3.)
 
     Parameters
     ----------
@@ -412,7 +512,21 @@ class NonCollocatedZeroDynamics(ZeroDynamics):
         return np.r_[v2, q2dd]
 
     def robot_state(self, t, x):
-        """``q = (q1d, q2)``, ``v = (q1d_dot, q2dot)``."""
+        """``q = (q1d, q2)``, ``v = (q1d_dot, q2dot)``.
+
+        Parameters
+        ----------
+        t
+            Time (s), at which the reference is evaluated.
+        x
+            The zero-dynamics state ``(q2, q2dot)`` (2 m,).
+
+        Returns
+        -------
+        q, v : numpy.ndarray
+            Joint positions and velocities (n,) on the manifold eta = 0, new
+            arrays.
+        """
         x = self._state(x)
         m = self.system.n_active
         qd, qd_dot, _ = self._time_reference(float(t))
@@ -420,6 +534,25 @@ class NonCollocatedZeroDynamics(ZeroDynamics):
         return self._q.copy(), self._v.copy()
 
     def from_robot_state(self, t, q, v):
-        """``(q2, q2dot)``."""
+        """``(q2, q2dot)``.
+
+        Parameters
+        ----------
+        t
+            Time (s); unused (the state is read off the robot's directly).
+        q, v
+            Joint positions and velocities (n,) (rad, rad/s); only the
+            active entries are read.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(q2, q2dot)`` (2 m,).
+
+        Raises
+        ------
+        InputError
+            ``q`` or ``v`` is not n finite numbers.
+        """
         q, v = self.system.check_state(q, v)
         return np.r_[q[self._a], v[self._a]]
