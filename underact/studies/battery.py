@@ -46,6 +46,20 @@ class BatteryResult:
     result; ``records`` has one dict per perturbed run: ``effect``,
     ``category``, ``size``, ``link`` (the URDF link of a mass, COM or
     inertia factor, else None), ``repeat`` and the result keys of :func:`run`.
+
+    Attributes
+    ----------
+    system : str
+        The robot's (Pinocchio model's) name.
+    controller : dict
+        :meth:`ControllerSpec.describe`: method, torque limit, goal and
+        every gain in effect.
+    nominal : dict
+        The unperturbed run's result (``success``, ``swing_up_time``, ...).
+    records : list of dict
+        One per perturbed run, as above.
+    units : dict of str to str
+        The unit of each effect's size, by effect name.
     """
 
     system: str
@@ -95,7 +109,18 @@ class BatteryResult:
                           "category_success": self.category_success(), "score": self.score})
 
     def save(self, path: str | Path) -> Path:
-        """Write :meth:`to_dict` as JSON."""
+        """Write :meth:`to_dict` as JSON.
+
+        Parameters
+        ----------
+        path
+            The file to write (missing folders are created).
+
+        Returns
+        -------
+        pathlib.Path
+            ``path``.
+        """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(self.to_dict(), indent=1))
@@ -152,6 +177,12 @@ def battery(
         JSON-lines journal of finished runs (resumed when it exists).
     progress
         Show a progress bar (default: when stderr is a terminal).
+
+    Returns
+    -------
+    BatteryResult
+        The nominal run and every perturbed run, with success per effect
+        size, per category and overall (:attr:`BatteryResult.score`).
 
     Raises
     ------

@@ -28,6 +28,33 @@ class Criterion:
     Either way the condition must hold from some time until the end of the
     run, with at least the last ``hold`` seconds inside; that time is the
     swing-up time. It is checked every ``sample_period`` seconds.
+
+    Attributes
+    ----------
+    kind : str
+        ``"height"`` (default) or ``"box"``.
+    fraction : float
+        For ``"height"``: the fraction of the reach, in (0, 1] (default 0.9).
+    hold : float
+        Seconds at the end of the run that must all be inside, > 0.
+    tolerance : float
+        For ``"box"``: the largest wrapped |q - goal| per joint (rad, or m),
+        > 0.
+    velocity_tolerance : float or None
+        For ``"box"``: the largest |v| per joint (rad/s, or m/s), > 0
+        (None: ``tolerance * w0``).
+    frame : str or None
+        For ``"height"``: the model frame whose origin is the end-effector
+        (None: the centre of mass of the last link).
+    sample_period : float
+        Seconds between the samples checked, > 0 (rounded to a whole number
+        of the run's samples).
+
+    Raises
+    ------
+    InputError
+        An unknown kind, a fraction outside (0, 1], or a non-positive hold,
+        tolerance, velocity tolerance or sample period.
     """
 
     kind: str = "height"
@@ -50,7 +77,31 @@ class Criterion:
             raise InputError(f"criterion velocity_tolerance must be positive, got {self.velocity_tolerance}")
 
     def margin(self, system: System, goal: np.ndarray, Q: np.ndarray, V: np.ndarray) -> np.ndarray:
-        """How far inside the success region each state is (>= 0 inside), shape Q.shape[:-1]."""
+        """How far inside the success region each state is (>= 0 inside), shape Q.shape[:-1].
+
+        Parameters
+        ----------
+        system
+            The system the states are of.
+        goal
+            The goal configuration (n,), for ``"box"``.
+        Q, V
+            Positions and velocities (..., n) (rad, rad/s).
+
+        Returns
+        -------
+        numpy.ndarray
+            Dimensionless margin per state, shape ``Q.shape[:-1]``: for
+            ``"box"`` 1 minus the largest error over its tolerance, for
+            ``"height"`` the end-effector height over the reach minus
+            ``fraction``.
+
+        Raises
+        ------
+        InputError
+            For ``"height"``: an unknown ``frame``, or an end-effector not
+            above the base at the upright configuration.
+        """
         if self.kind == "box":
             v_tol = self.velocity_tolerance or self.tolerance * natural_frequency(system)
             excess = np.maximum(np.abs(system.wrap(Q - goal)) / self.tolerance, np.abs(V) / v_tol)
@@ -67,7 +118,31 @@ class Criterion:
                  V: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(success, swing-up time or NaN, shortfall) per run for samples
         ``t`` (T,), ``Q``/``V`` (T, N, n). The shortfall is the mean distance
-        outside the region over the last ``hold`` seconds (0 when inside)."""
+        outside the region over the last ``hold`` seconds (0 when inside).
+
+        Parameters
+        ----------
+        system
+            The system the states are of.
+        goal
+            The goal configuration (n,), for ``"box"``.
+        t
+            Sample times (T,) (s), evenly spaced.
+        Q, V
+            Positions and velocities (T, N, n) (rad, rad/s): N runs.
+
+        Returns
+        -------
+        success : numpy.ndarray
+            (N,) bool: inside from some time on, with at least the last
+            ``hold`` seconds inside, in a run at least ``hold`` long.
+        time : numpy.ndarray
+            (N,) the time (s) from which the run stays inside, NaN if it does
+            not end inside.
+        shortfall : numpy.ndarray
+            (N,) the mean of ``max(0, -margin)`` over the last ``hold``
+            seconds (dimensionless).
+        """
         stride = max(1, int(round(self.sample_period / (t[1] - t[0])))) if len(t) > 1 else 1
         keep = np.unique(np.r_[np.arange(0, len(t), stride), len(t) - 1])
         t, margin = t[keep], self.margin(system, goal, Q[keep], V[keep])

@@ -268,6 +268,29 @@ class Perturbation:
     at a time, each ``pulse_width`` seconds long (default 0.1 / w0), at
     uniform random times before the final hold window, with a random sign
     per joint.
+
+    Attributes
+    ----------
+    effect : str
+        A name of :data:`EFFECTS` (``"mass"``, ``"viscous"``, ``"delay"``, ...).
+    size : float
+        The effect's size in its unit (``EFFECTS[effect].unit``): a factor
+        (> 0) for ``mass``, ``com`` and ``inertia``, else >= 0 with 0 for no
+        effect (N m s/rad, N m, kg m^2, rad/s, s...).
+    link : int or None
+        The Pinocchio joint id (1-based) of the link a ``mass``, ``com`` or
+        ``inertia`` factor applies to; required for those, ignored for the
+        others.
+    pulse_width : float or None
+        Length of each torque pulse (s; None: 0.1 / w0).
+    pulse_count : int
+        Number of torque pulses of a ``pulses`` effect per run.
+
+    Raises
+    ------
+    InputError
+        An unknown effect, a size of the wrong sign, or no ``link`` for a
+        per-link effect.
     """
 
     effect: str
@@ -286,7 +309,34 @@ class Perturbation:
               horizon: float) -> tuple[Plant, object]:
         """(plant, controller as the plant sees it) for ``system`` (built from
         ``spec``); the system and its controller are left untouched. Pulses
-        fall in [0, horizon)."""
+        fall in [0, horizon).
+
+        Parameters
+        ----------
+        spec
+            The :class:`SystemSpec` of ``system``: the plant is built from it,
+            on a copy of the model with the effect's edit.
+        system
+            The nominal system (read, not changed).
+        controller
+            The controller built on ``system`` (wrapped, not changed, by a
+            signal effect).
+        seed
+            Seed of the effect's random draws (noise, pulse times and signs).
+        horizon
+            Seconds over which pulses may start: the run's duration minus
+            the criterion's hold window.
+
+        Returns
+        -------
+        plant : Plant
+            The simulated plant: the edited model, with the friction of a
+            ``viscous`` or ``coulomb`` effect (Coulomb smoothed over
+            0.01 w0 rad/s).
+        controller
+            ``controller`` itself, or wrapped by a signal effect (noise, lag,
+            delay, pulses).
+        """
         model = system.model.copy()
         _MODEL_EDITS.get(self.effect, _no_edit)(model, self.size, self.link, system)
         friction = {"viscous": 0.0, "coulomb": 0.0, "coulomb_velocity": 0.01 * natural_frequency(system)}

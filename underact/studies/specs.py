@@ -34,7 +34,25 @@ class SystemSpec:
     views, which pickle as copies), so work items carry this instead: the
     Pinocchio model pickles exactly, and :meth:`build` reruns the
     constructor in the worker. The upright and hanging configurations travel
-    along: finding them again costs more than a short simulation.
+    along: finding them again costs more than a short simulation. Build one
+    with :meth:`of`.
+
+    Attributes
+    ----------
+    model : pinocchio.Model
+        A copy of the system's Pinocchio model.
+    passive : tuple of str
+        The passive joint names.
+    gravity : float
+        Magnitude of gravity (m/s^2).
+    source : str
+        What the system came from, for messages.
+    upright, hanging : tuple of float
+        The system's upright and hanging configurations (n entries each).
+    urdf_path : str or None
+        The URDF file, when the system was loaded from one.
+    package_dirs : tuple of str
+        Folders for ``package://`` mesh paths.
     """
 
     model: pin.Model
@@ -48,7 +66,19 @@ class SystemSpec:
 
     @classmethod
     def of(cls, system: System) -> SystemSpec:
-        """The spec of ``system`` (its current model, partition and gravity)."""
+        """The spec of ``system`` (its current model, partition and gravity).
+
+        Parameters
+        ----------
+        system
+            The system to describe (its upright and hanging configurations
+            are found now, if not yet known).
+
+        Returns
+        -------
+        SystemSpec
+            The spec, whose :meth:`build` gives an equal system.
+        """
         return cls(system.model.copy(), tuple(system.passive_joints), system.gravity, system.source,
                    tuple(system.upright_configuration().tolist()),
                    tuple(system.hanging_configuration().tolist()),
@@ -56,7 +86,25 @@ class SystemSpec:
                    tuple(system.package_dirs))
 
     def build(self, cls: type[System] = System, model: pin.Model | None = None, **extra) -> System:
-        """A new ``cls`` instance on ``model`` (default: this spec's model)."""
+        """A new ``cls`` instance on ``model`` (default: this spec's model).
+
+        Parameters
+        ----------
+        cls
+            The class to build: :class:`System` or a subclass, such as the
+            robustness battery's :class:`~underact.studies.perturbations.Plant`.
+        model
+            Another Pinocchio model with the same joints (e.g. a perturbed
+            copy); default None: this spec's model. With another model the
+            upright and hanging configurations are searched for again.
+        **extra
+            Further keyword arguments of ``cls`` (a Plant's friction).
+
+        Returns
+        -------
+        System
+            The new system, with ``urdf_path`` and ``package_dirs`` set.
+        """
         same = model is None  # the same model: the same equilibria
         system = cls(self.model if same else model, passive=list(self.passive), gravity=self.gravity,
                      source=self.source, upright=np.array(self.upright) if same else None,
@@ -90,6 +138,19 @@ class ControllerSpec:
 
     Any picklable callable ``system -> controller`` can stand in for one
     wherever a study takes a controller.
+
+    Attributes
+    ----------
+    method : str
+        ``"collocated"`` or ``"noncollocated"``.
+    torque_limit : float, tuple of float or None
+        Saturation per active joint (N m), or None.
+    gains : Mapping
+        Keyword gains of :func:`~underact.swing_up` (``alpha``, ``kp``,
+        ``kd``, ``energy_gain``, ``nudge``, ``threshold``,
+        ``exit_threshold``, ``Q``, ``R``); the others take its defaults.
+    goal : tuple of float or None
+        The balance configuration (n entries; None: upright).
     """
 
     method: str = "collocated"
@@ -98,13 +159,37 @@ class ControllerSpec:
     goal: tuple[float, ...] | None = None
 
     def __call__(self, system: System):
+        """The controller: :func:`~underact.swing_up` with this spec's arguments.
+
+        Parameters
+        ----------
+        system
+            The system to build the controller for.
+
+        Returns
+        -------
+        Supervisor
+            The swing-up and balance controller.
+        """
         return swing_up(system, method=self.method, torque_limit=self.torque_limit, goal=self.goal,
                         **self.gains)
 
     def defaults(self, system: System) -> dict[str, np.ndarray]:
         """Every gain in effect for ``system`` (explicit or the swing-up's default),
         read back from the built controller, so they follow the defaults of
-        :mod:`underact.control.swing_up` whatever those are."""
+        :mod:`underact.control.swing_up` whatever those are.
+
+        Parameters
+        ----------
+        system
+            The system the controller is built for.
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            ``alpha``, ``energy_gain``, ``kp``, ``kd``, ``threshold`` and
+            ``R``, each present when the controller has it.
+        """
         controller = self(system)
         gains = {}
         for name, path in _GAIN_PATHS.items():
@@ -117,7 +202,26 @@ class ControllerSpec:
 
     def scaled(self, defaults: Mapping[str, np.ndarray], factors: Mapping[str, float]) -> ControllerSpec:
         """This spec with each named gain set to its value in ``defaults``
-        (from :meth:`defaults`) times its factor."""
+        (from :meth:`defaults`) times its factor.
+
+        Parameters
+        ----------
+        defaults
+            Gains in effect, from :meth:`defaults`.
+        factors
+            Multiplier per gain name (dimensionless); unnamed gains keep
+            this spec's value.
+
+        Returns
+        -------
+        ControllerSpec
+            A new spec (this one is unchanged).
+
+        Raises
+        ------
+        InputError
+            A factor names a gain not in ``defaults``.
+        """
         unknown = set(factors) - set(defaults)
         if unknown:
             raise InputError(f"{sorted(unknown)} are not gains of the {self.method} swing-up "
@@ -128,7 +232,18 @@ class ControllerSpec:
 
     def describe(self, system: System) -> dict:
         """Method, limit, goal and every gain in effect on ``system`` (so a
-        journal notices when the swing-up's defaults have changed)."""
+        journal notices when the swing-up's defaults have changed).
+
+        Parameters
+        ----------
+        system
+            The system the controller is built for.
+
+        Returns
+        -------
+        dict
+            JSON-ready ``method``, ``torque_limit``, ``goal`` and ``gains``.
+        """
         return {"method": self.method, "torque_limit": self.torque_limit, "goal": self.goal,
                 "gains": jsonable(self.defaults(system))}
 

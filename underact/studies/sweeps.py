@@ -40,6 +40,26 @@ class SweepMap:
     ``success`` (ny, nx) is the fraction of the cell's runs that succeeded
     (0 or 1 for a basin map), ``time`` (ny, nx) their mean swing-up time (NaN
     where none did); ``results`` holds each cell's result dicts.
+
+    Attributes
+    ----------
+    title : str
+        Title of the figure.
+    x_label, y_label : str
+        Axis labels with units (``y_label`` empty for a one-row sweep).
+    x, y : numpy.ndarray
+        Grid values along each axis (nx,), (ny,): state coordinates (rad,
+        rad/s, m) for a basin map, gain factors for a gain sweep.
+    success : numpy.ndarray
+        (ny, nx) fraction of each cell's runs that succeeded.
+    time : numpy.ndarray
+        (ny, nx) mean swing-up time (s) of each cell's successful runs, NaN
+        where none succeeded.
+    results : list of list of dict
+        Each cell's result dicts (:func:`~underact.studies.runs.run`), row
+        by row (index ``j * nx + i``).
+    log_x, log_y : bool
+        Whether the axis is drawn on a log scale (the gain factors are).
     """
 
     title: str
@@ -59,7 +79,18 @@ class SweepMap:
         return float(np.mean(self.success))
 
     def save(self, path: str | Path) -> Path:
-        """Write the map as JSON (results included)."""
+        """Write the map as JSON (results included).
+
+        Parameters
+        ----------
+        path
+            The file to write (missing folders are created).
+
+        Returns
+        -------
+        pathlib.Path
+            ``path``.
+        """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(jsonable(asdict(self))))
@@ -111,6 +142,17 @@ def basin(
         twice the cores, at most 64 per item).
     criterion, duration, dt, executor, out, progress
         As for :func:`~underact.studies.battery.battery`.
+
+    Returns
+    -------
+    SweepMap
+        Success (0 or 1) and swing-up time of each initial state.
+
+    Raises
+    ------
+    InputError
+        An unknown or repeated coordinate, a bad range, resolution or
+        ``center``, or bad method, gains or limit: before any run.
     """
     spec = controller_spec(system, method, torque_limit, gains)
     criterion = criterion or Criterion()
@@ -172,6 +214,9 @@ def gain_sweep(
     x_factors, y_factors
         Multiples of the gain in effect (default: ``resolution`` factors
         from 0.5 to 2, evenly in log).
+    resolution
+        Number of default factors per axis (default 7), for an axis without
+        explicit factors.
     starts
         Initial states (k, 2n), each run at every grid point (default:
         hanging at rest). With several starts a cell's success is the
@@ -179,6 +224,18 @@ def gain_sweep(
     system, method, torque_limit, gains, criterion, perturbation, duration,
     dt, executor, out, progress
         As for :func:`basin`.
+
+    Returns
+    -------
+    SweepMap
+        Success fraction and mean swing-up time at each pair of factors
+        (log axes).
+
+    Raises
+    ------
+    InputError
+        A name that is not a gain of the method, non-positive factors, bad
+        starts, method, gains or limit: before any run.
     """
     spec = controller_spec(system, method, torque_limit, gains)
     criterion = criterion or Criterion()

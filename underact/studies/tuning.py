@@ -47,6 +47,27 @@ class Objective:
     with how far outside the success region it ends (1 if it diverged), so
     any success is cheaper than any failure and the search still has a
     slope among failures. The cost of several starts is their mean.
+
+    Attributes
+    ----------
+    swing_up_time : float
+        Weight of the swing-up time in periods T (default 1).
+    energy : float
+        Weight of the actuator work over M g L (default 0.1).
+    peak_torque : float
+        Weight of max |tau| over M g L (default 1).
+    integrated_torque : float
+        Weight of the integral of |tau| over M g L T (default 0.1).
+    smoothness : float
+        Weight of the total variation of tau over M g L (default 0.01).
+    failure : float
+        Cost scale of a failed run (default 100): it costs between
+        ``failure`` and ``2 * failure``.
+
+    Raises
+    ------
+    InputError
+        A weight that is negative or not finite.
     """
 
     swing_up_time: float = 1.0
@@ -63,7 +84,22 @@ class Objective:
                 raise InputError(f"objective weight {f.name} must be finite and >= 0, got {value}")
 
     def cost(self, system: System, results: Sequence[Mapping]) -> float:
-        """Mean cost of the result dicts of :func:`~underact.studies.runs.run`."""
+        """Mean cost of the result dicts of :func:`~underact.studies.runs.run`.
+
+        Parameters
+        ----------
+        system
+            The system run, whose scales (w0, M g L) make the terms
+            dimensionless.
+        results
+            One result dict per start, with ``success``, ``shortfall`` and
+            the weighted keys.
+
+        Returns
+        -------
+        float
+            The mean dimensionless cost.
+        """
         return float(np.mean([self._cost(result, _units(system)) for result in results]))
 
     def _cost(self, result: Mapping, units: Mapping[str, float]) -> float:
@@ -85,7 +121,29 @@ class TuneResult:
     """Outcome of :func:`tune`: the tuned ``gains`` (every gain in effect, as
     plain lists, ready for ``swing_up(system, **gains)``), their ``factors``
     over the start, the cost and per-start results of the tuned and of the
-    starting gains, and the ``history`` of (log-factors, cost) evaluated."""
+    starting gains, and the ``history`` of (log-factors, cost) evaluated.
+
+    Attributes
+    ----------
+    system : str
+        The robot's (Pinocchio model's) name.
+    method : str
+        The swing-up method tuned.
+    torque_limit : float, list of float or None
+        The limit every run was saturated to (N m).
+    objective : dict
+        The :class:`Objective`'s weights.
+    gains : dict
+        Every gain in effect with the tuned factors, as plain lists.
+    factors : dict of str to float
+        The tuned factor of each tuned gain over its starting value.
+    cost, default_cost : float
+        The cost of the tuned and of the starting gains.
+    results, default_results : list of dict
+        Their per-start results (:func:`~underact.studies.runs.run`).
+    history : list of tuple
+        (log-factors, cost) of every point evaluated, in order.
+    """
 
     system: str
     method: str
@@ -123,7 +181,18 @@ class TuneResult:
         return "\n".join(lines)
 
     def save(self, path: str | Path) -> Path:
-        """Write the result as JSON; :func:`load_gains` reads the gains back."""
+        """Write the result as JSON; :func:`load_gains` reads the gains back.
+
+        Parameters
+        ----------
+        path
+            The file to write (missing folders are created).
+
+        Returns
+        -------
+        pathlib.Path
+            ``path``.
+        """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(jsonable(asdict(self)), indent=1))
@@ -133,6 +202,19 @@ class TuneResult:
 def load_gains(path: str | Path, method: str | None = None) -> dict:
     """The gains saved by :meth:`TuneResult.save` (or any JSON object of
     gains, or one with a ``"gains"`` entry), for ``swing_up(system, **gains)``.
+
+    Parameters
+    ----------
+    path
+        The JSON file.
+    method
+        The method the gains are for; a file that names another method is
+        refused (default None: no check).
+
+    Returns
+    -------
+    dict
+        The gains, by name.
 
     Raises
     ------
@@ -192,6 +274,11 @@ def tune(
         at rest).
     duration, dt, criterion, executor, out, progress
         As for :func:`~underact.studies.battery.battery`.
+
+    Returns
+    -------
+    TuneResult
+        The cheapest gains found, against the starting ones.
 
     Raises
     ------
