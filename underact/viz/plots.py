@@ -28,6 +28,26 @@ def plot_time_history(trajectory: Trajectory, system=None, title: str | None = N
     Angles are unwrapped as simulated; spans in each controller mode are
     shaded (swing-up orange, balance green), and switch times marked.
     Returns the matplotlib ``Figure``.
+
+    Parameters
+    ----------
+    trajectory
+        The :class:`~underact.Trajectory` to plot.
+    system
+        Its system (optional): when given, each joint's label says passive or
+        active, and passive joints are dashed.
+    title
+        Title of the top panel (default ``"closed-loop response"``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three panels: angles (rad), velocities (rad/s), torques (N m).
+
+    Raises
+    ------
+    InputError
+        ``trajectory`` is not a Trajectory.
     """
     if not isinstance(trajectory, Trajectory):
         raise InputError(f"plot_time_history needs a Trajectory, got {trajectory!r}")
@@ -69,7 +89,29 @@ def _shade_modes(ax, trajectory: Trajectory) -> None:
 
 
 def save_figure(fig, path: str | Path, dpi: int = 150) -> Path:
-    """Save ``fig`` (format from the suffix: .png, .svg, .pdf) and close it."""
+    """Save ``fig`` (format from the suffix: .png, .svg, .pdf) and close it.
+
+    Parameters
+    ----------
+    fig
+        A matplotlib ``Figure``.
+    path
+        The file; its suffix (.png, .svg or .pdf) sets the format.
+    dpi
+        Resolution in dots per inch, positive (default 150), or
+        ``"figure"`` for the figure's own.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    InputError
+        Not a Figure, an unsupported suffix or a bad dpi (the figure is left
+        open), or a file that cannot be written (the figure is closed).
+    """
     if not isinstance(fig, Figure):
         raise InputError(f"save_figure needs a matplotlib Figure, got {fig!r}")
     path = Path(path)
@@ -87,7 +129,20 @@ def save_figure(fig, path: str | Path, dpi: int = 150) -> Path:
 
 
 def new_axes(ax, figsize):
-    """``ax`` and its figure, or a new figure of ``figsize`` with one axes."""
+    """``ax`` and its figure, or a new figure of ``figsize`` with one axes.
+
+    Parameters
+    ----------
+    ax
+        Matplotlib axes to draw into, or None for a new figure.
+    figsize
+        (width, height) in inches of the new figure (unused with ``ax``).
+
+    Returns
+    -------
+    fig, ax
+        The figure and the axes.
+    """
     if ax is not None:
         return ax.figure, ax
     fig, ax = plt.subplots(figsize=figsize, constrained_layout=True)

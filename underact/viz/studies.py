@@ -18,7 +18,21 @@ __all__ = ["plot_battery", "plot_map"]
 def plot_battery(result: BatteryResult, path: str | Path | None = None):
     """Success fraction against the size of each effect, one panel per effect,
     the nominal run marked at the no-effect size. Returns the Figure (and
-    writes it when ``path`` is given)."""
+    writes it when ``path`` is given).
+
+    Parameters
+    ----------
+    result
+        The :class:`~underact.studies.battery.BatteryResult` to draw.
+    path
+        A .png, .svg or .pdf file to write (and close the figure); None
+        (default) only returns it.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (closed when written to ``path``).
+    """
     curves = result.effect_success()
     columns = min(4, max(1, len(curves)))  # no empty panels for a short battery
     rows = -(-len(curves) // columns)
@@ -57,7 +71,22 @@ def _edges(centers: np.ndarray, log: bool) -> np.ndarray:
 def plot_map(sweep: SweepMap, path: str | Path | None = None):
     """Two images side by side: the success fraction and the mean swing-up
     time (blank where nothing succeeded). Returns the Figure (and writes it
-    when ``path`` is given)."""
+    when ``path`` is given).
+
+    Parameters
+    ----------
+    sweep
+        The :class:`~underact.studies.sweeps.SweepMap` of a basin or a gain
+        sweep.
+    path
+        A .png, .svg or .pdf file to write (and close the figure); None
+        (default) only returns it.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (closed when written to ``path``).
+    """
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), constrained_layout=True)
     panels = ((sweep.success, "success", "RdYlGn", (0.0, 1.0)),
               (np.ma.masked_invalid(sweep.time), "swing-up time [s]", "viridis", (None, None)))

@@ -52,6 +52,35 @@ def plot_reference(reference, system, velocities=None, joint: int = 0, asymptote
     (an index into ``system.passive_joints``) moving at each of
     ``velocities`` (default -10..10 rad/s); ``asymptotes`` are drawn as
     dashed lines (e.g. ``(-alpha, alpha)``). Returns the ``Figure``.
+
+    Parameters
+    ----------
+    reference
+        A :class:`~underact.Reference` of the active joints (its position
+        output is drawn, one curve per active joint).
+    system
+        The system it is for.
+    velocities
+        Passive joint velocities to evaluate at (rad/s; default 401 points
+        over -10..10).
+    joint
+        Index into ``system.passive_joints`` of the joint that moves.
+    asymptotes
+        Levels (rad) to draw as dashed horizontal lines.
+    ax
+        Axes to draw into (default: a new 6 x 4 in figure).
+    title
+        Title (default: the reference's repr).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+
+    Raises
+    ------
+    InputError
+        ``joint`` is not an index of a passive joint.
     """
     fig, ax = new_axes(ax, (6, 4))
     velocities = np.linspace(-10, 10, 401) if velocities is None else np.asarray(velocities, float)
@@ -89,6 +118,26 @@ def plot_zero_dynamics_response(response, components=None, wrap_lower: float | N
     ``components`` are state indices (default: the positions). With
     ``wrap_lower`` the angles are plotted modulo 2 pi in
     ``[wrap_lower, wrap_lower + 2 pi)``, with breaks at the jumps.
+
+    Parameters
+    ----------
+    response
+        A :class:`~underact.analysis.ZeroDynamicsResponse`.
+    components
+        Indices into the zero-dynamics state to plot (default: the
+        positions, the first ``len(zero_dynamics.joints)`` entries).
+    wrap_lower
+        Lower end (rad) of the window the angles are wrapped to; None
+        (default) plots them unwrapped.
+    ax
+        Axes to draw into (default: a new 7 x 4 in figure).
+    title
+        Title (default ``"response of the zero dynamics"``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
     """
     fig, ax = new_axes(ax, (7, 4))
     zd = response.zero_dynamics
@@ -120,6 +169,28 @@ def plot_phase_portrait(portrait, axes=(0, 1), wrap_lower: float = -np.pi, ax=No
     unstable red), angles wrapped to ``[wrap_lower, wrap_lower + 2 pi)``,
     and marks each equilibrium (and its copies in the window) with its
     classification. A higher-dimensional state is projected on ``axes``.
+
+    Parameters
+    ----------
+    portrait
+        A :class:`~underact.analysis.PhasePortrait`.
+    axes
+        The two state indices (i, j) on the horizontal and vertical axes
+        (default (0, 1): a position and its velocity).
+    wrap_lower
+        Lower end (rad) of the window the angles are wrapped to (default -pi).
+    ax
+        Axes to draw into (default: a new 7 x 5 in figure).
+    title
+        Title (default ``"phase portrait of the zero dynamics"``).
+    xlim, ylim
+        Axis limits (default: the wrap window for an angle on the horizontal
+        axis, else matplotlib's).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
     """
     fig, ax = new_axes(ax, (7, 5))
     zd = portrait.zero_dynamics
@@ -190,8 +261,27 @@ def plot_response_comparison(ideal, actual, joint: int = 0, title: str | None = 
     """Actual response of an internal joint beside the ideal zero dynamics (Figure 6).
 
     ``ideal`` is a zero-dynamics solution; ``actual`` maps a label (e.g. the
-    outer-loop gains) to a :class:`Trajectory` of the closed loop, sampled at
-    the same times. Top: the joint angle; bottom: actual minus ideal.
+    outer-loop gains) to a :class:`Trajectory` of the closed loop; the ideal
+    response is interpolated at each trajectory's times (held at its end
+    values outside its time span). Top: the joint angle; bottom: actual minus ideal.
+
+    Parameters
+    ----------
+    ideal
+        A :class:`~underact.analysis.ZeroDynamicsResponse`.
+    actual
+        Mapping of a legend label to a :class:`~underact.Trajectory` of the
+        same robot.
+    joint
+        Index of the internal joint in ``ideal.zero_dynamics.joints``
+        (default 0).
+    title
+        Title (default: names the joint).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
     """
     zd = ideal.zero_dynamics
     name = zd.joints[joint]
