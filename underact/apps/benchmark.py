@@ -39,7 +39,27 @@ CHAIN_SIZES = (2, 4, 8, 16, 32)
 @dataclass
 class Row:
     """One measurement. ``value`` is in ``unit``; ``floor``/``ratio`` only
-    for per-call rows with a bare-Pinocchio reference."""
+    for per-call rows with a bare-Pinocchio reference.
+
+    Attributes
+    ----------
+    group : str
+        ``"floor"``, ``"latency"``, ``"ratio"``, ``"simulation"``,
+        ``"batch"`` or ``"drake"``.
+    system : str
+        The robot measured (``"acrobot"``, ``"chain8-half"``, ...).
+    what : str
+        What was timed.
+    value : float
+        The measurement, in ``unit``.
+    unit : str
+        ``"us"``, ``"us/state"``, ``"s"`` or ``"x"`` (a ratio).
+    floor : float or None
+        The bare Pinocchio calls (CRBA and nonLinearEffects) timed the same
+        way, in ``unit``.
+    ratio : float or None
+        ``value / floor``.
+    """
 
     group: str
     system: str
@@ -51,7 +71,22 @@ class Row:
 
 
 def median_call_time(call: Callable[[], object], calls: int = 2000, repeats: int = 7) -> float:
-    """Median seconds per call over ``repeats`` blocks of ``calls``, after a warm-up block."""
+    """Median seconds per call over ``repeats`` blocks of ``calls``, after a warm-up block.
+
+    Parameters
+    ----------
+    call
+        The function timed, called with no arguments.
+    calls
+        Calls per timed block (the warm-up makes ``max(1, calls // 10)``).
+    repeats
+        Timed blocks; the median of their per-call times is returned.
+
+    Returns
+    -------
+    float
+        Seconds per call.
+    """
     for _ in range(max(1, calls // 10)):
         call()
     samples = []
@@ -64,6 +99,7 @@ def median_call_time(call: Callable[[], object], calls: int = 2000, repeats: int
 
 
 def machine_description() -> dict[str, str | int]:
+    """The CPU, its cores, the Python, Pinocchio and NumPy versions and the date of a run."""
     cpu = platform.processor() or platform.machine()
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -204,12 +240,37 @@ def drake_rows(quick: bool) -> list[Row]:
 
 
 def run_benchmarks(quick: bool = False) -> dict:
-    """Every row, and the machine they ran on."""
+    """Every row, and the machine they ran on.
+
+    Parameters
+    ----------
+    quick
+        Few calls, short runs and small batches (seconds, for tests) instead
+        of the full measurement.
+
+    Returns
+    -------
+    dict
+        ``machine`` (:func:`machine_description`), ``quick`` and ``rows``
+        (each a :class:`Row` as a dict).
+    """
     rows = latency_rows(quick) + simulation_rows(quick) + batch_rows(quick) + drake_rows(quick)
     return {"machine": machine_description(), "quick": quick, "rows": [asdict(r) for r in rows]}
 
 
 def format_table(result: dict) -> str:
+    """A plain-text table of the rows, and a line naming the machine.
+
+    Parameters
+    ----------
+    result
+        What :func:`run_benchmarks` returned.
+
+    Returns
+    -------
+    str
+        One line per row: group, system, what, value, unit, floor, ratio.
+    """
     lines = [f"{'group':<11}{'system':<16}{'what':<58}{'value':>12} {'unit':<9}{'floor':>9}{'ratio':>8}"]
     for r in result["rows"]:
         floor = f"{r['floor']:.2f}" if r["floor"] is not None else ""
@@ -222,6 +283,26 @@ def format_table(result: dict) -> str:
 
 
 def write_json(result: dict, path: str | Path) -> Path:
+    """Write the result of :func:`run_benchmarks` as JSON.
+
+    Parameters
+    ----------
+    result
+        What :func:`run_benchmarks` returned.
+    path
+        The file to write; its folder must exist.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    InputError
+        The folder does not exist or is not writable, or the file cannot be
+        written.
+    """
     path = writable_path(path)
     try:
         path.write_text(json.dumps(result, indent=2, allow_nan=True))

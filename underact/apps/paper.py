@@ -139,6 +139,18 @@ def reproduce(out_dir: str | Path, quick: bool = False, settings: PaperSettings 
         with g = 9.8.
     fmt
         Figure format: ``"png"``, ``"svg"`` or ``"pdf"``.
+
+    Returns
+    -------
+    dict
+        The summary written to ``summary.json``: the system, the settings
+        and, per figure, what was measured and the file name.
+
+    Raises
+    ------
+    InputError
+        The folder cannot be created, the model is not a two-link robot
+        with one passive joint, or a bad ``fmt``.
     """
     out = Path(out_dir)
     try:
@@ -354,7 +366,21 @@ def _stability_at(equilibria, angle: float) -> str | None:
 
 
 def summary_text(summary: dict) -> str:
-    """A few lines per figure: what was checked against the paper's text."""
+    """A few lines per figure: what was checked against the paper's text.
+
+    Parameters
+    ----------
+    summary
+        The summary returned by :func:`reproduce` (or read back from its
+        ``summary.json``).
+
+    Returns
+    -------
+    str
+        The settings, the equilibria of the zero dynamics (54) and (57), the
+        errors of Figure 6 and the swing-ups of Figures 7 and 9, one line
+        each, and the figure files.
+    """
     figs = summary["figures"]
     lines = [f"system: {summary['system']}", summary["settings_note"]]
     s = summary["settings"]
