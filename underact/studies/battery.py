@@ -172,7 +172,7 @@ def battery(
         Success criterion (default :class:`Criterion`).
     executor
         Any :class:`concurrent.futures.Executor` (default: local, see
-        :func:`~underact.executors.executor_scope`).
+        :func:`~underact.studies.executors.executor_scope`).
     out
         JSON-lines journal of finished runs (resumed when it exists).
     progress

@@ -1,5 +1,5 @@
 """What differs between a controller's model and the plant it runs: the
-effects of the robustness battery (:mod:`underact.robustness`).
+effects of the robustness battery (:mod:`underact.studies.battery`).
 
 An :class:`Effect` is one kind of difference, sized in physical units;
 a :class:`Perturbation` is one effect at one size, applied to a nominal

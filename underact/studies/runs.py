@@ -124,5 +124,5 @@ def _results(system: System, goal: np.ndarray, criterion: Criterion, t, Q, V, TA
 def run_all(items: Sequence[WorkItem], executor: Executor | None = None, journal: Journal | None = None,
             progress: bool | None = None, desc: str = "runs", function: Callable = run) -> list:
     """:func:`run` (or ``function``) for every work item, through ``executor``,
-    resuming from ``journal``: :func:`~underact.executors.map_items`."""
+    resuming from ``journal``: :func:`~underact.studies.executors.map_items`."""
     return map_items(function, items, executor, journal, progress, desc, preload=(__name__,))

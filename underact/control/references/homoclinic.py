@@ -32,8 +32,8 @@ class HomoclinicReference(Reference):
     Parameters
     ----------
     system
-        The system: one passive and one active joint, an angle (only then is
-        (50) one second-order equation with a conserved H).
+        The system: one passive joint and one active joint that is an angle
+        (only then is (50) one second-order equation with a conserved H).
     alpha
         Largest offset of the set point from q1* (rad).
     goal
