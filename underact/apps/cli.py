@@ -287,6 +287,28 @@ def run_tune(args) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``underact`` command line; return its exit code.
+
+    Parameters
+    ----------
+    argv
+        The arguments after the program name, e.g. ``["swingup", "acrobot",
+        "--gravity", "9.8"]`` (default None: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit code: the subcommand's (0 on success; 3 when ``swingup``
+        does not end balanced, or ``tune`` finds no gains that do), 1 after an
+        underact error or an unreadable or unwritable file (the message goes
+        to stderr), 130 when interrupted.
+
+    Raises
+    ------
+    SystemExit
+        From argparse: code 2 for a bad command line, 0 after ``--help`` or
+        ``--version``.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

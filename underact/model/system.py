@@ -230,18 +230,71 @@ class System:
         ``q`` itself is returned; otherwise an internal buffer, valid until
         the next call (copy it to keep it). Anything but a float array of n
         entries goes through :meth:`check_state` first.
+
+        Parameters
+        ----------
+        q
+            Joint positions (n,) in minimal coordinates, in model order (rad, or
+            m for a prismatic joint).
+
+        Returns
+        -------
+        numpy.ndarray
+            The configuration (``model.nq``,): ``q`` itself, or a buffer that the
+            next call overwrites.
+
+        Raises
+        ------
+        InputError
+            ``q`` is not n finite real numbers.
         """
         if not (isinstance(q, np.ndarray) and q.dtype == float and q.shape == (self.n,)):
             q = self.check_state(q)[0]
         return self.coordinates.to_pinocchio(q)
 
     def from_pinocchio_configuration(self, q_pin) -> np.ndarray:
-        """Minimal coordinates (size n) of a Pinocchio configuration."""
+        """Minimal coordinates (size n) of a Pinocchio configuration.
+
+        Parameters
+        ----------
+        q_pin
+            A Pinocchio configuration (``model.nq``,), continuous joints as
+            (cos, sin) pairs.
+
+        Returns
+        -------
+        numpy.ndarray
+            Joint positions (n,), a new array (rad, or m); a continuous joint's
+            angle is ``atan2(sin, cos)``, in [-pi, pi].
+
+        Raises
+        ------
+        InputError
+            ``q_pin`` is not ``model.nq`` finite real numbers.
+        """
         return self.coordinates.from_pinocchio(q_pin)
 
     def wrap(self, dq) -> np.ndarray:
         """Wrap the angular entries of a configuration difference (n,), or
-        of rows of them (..., n), to [-pi, pi)."""
+        of rows of them (..., n), to [-pi, pi).
+
+        Parameters
+        ----------
+        dq
+            A configuration difference such as ``q - goal`` (n,), or rows of them
+            (..., n) (rad, or m for a prismatic joint).
+
+        Returns
+        -------
+        numpy.ndarray
+            A copy of ``dq`` with the entries of revolute and continuous joints
+            (``is_angle``) wrapped to [-pi, pi); displacements unchanged.
+
+        Raises
+        ------
+        InputError
+            The last axis of ``dq`` does not have n entries.
+        """
         if np.shape(dq)[-1:] != (self.n,):
             raise InputError(f"a configuration difference must have {self.n} entries per row "
                              f"{list(self.joint_names)}, got shape {np.shape(dq)}")
@@ -251,6 +304,22 @@ class System:
 
     def check_state(self, q, v=_NO_VELOCITY) -> tuple[np.ndarray, np.ndarray | None]:
         """Return ``q`` (and ``v``, when passed) as float arrays of length n.
+
+        Parameters
+        ----------
+        q
+            Joint positions, n real numbers (a scalar when n = 1), in model order
+            (rad, or m for a prismatic joint).
+        v
+            Joint velocities, n real numbers (rad/s, or m/s); leave it out to
+            check ``q`` alone (None is refused, not taken as "no velocity").
+
+        Returns
+        -------
+        q : numpy.ndarray
+            ``q`` as a float array (n,).
+        v : numpy.ndarray or None
+            ``v`` as a float array (n,), or None when it was not passed.
 
         Raises
         ------
@@ -265,14 +334,48 @@ class System:
         return q, check_vector(v, self.n, "v", where)
 
     def check_torque(self, tau) -> np.ndarray:
-        """Return ``tau`` (active torques, ordered as ``active_joints``)."""
+        """Return ``tau`` (active torques, ordered as ``active_joints``).
+
+        Parameters
+        ----------
+        tau
+            Active torques, m real numbers (a scalar when m = 1), in N m (N for a
+            prismatic joint), ordered as ``active_joints``.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``tau`` as a float array (m,).
+
+        Raises
+        ------
+        InputError
+            Not m finite real numbers.
+        """
         return check_vector(tau, self.n_active, "tau",
                             f" for {self.source} (one per active joint {list(self.active_joints)})")
 
     # -- dynamics --------------------------------------------------------
 
     def mass_matrix(self, q) -> np.ndarray:
-        """M(q), eq. (3): symmetric positive definite, armature included."""
+        """M(q), eq. (3): symmetric positive definite, armature included.
+
+        Parameters
+        ----------
+        q
+            Joint positions (n,) (rad, or m).
+
+        Returns
+        -------
+        numpy.ndarray
+            The mass matrix (n, n), by Pinocchio's CRBA (kg m^2 for revolute
+            joints, kg for prismatic ones).
+
+        Raises
+        ------
+        InputError
+            ``q`` is not n finite real numbers.
+        """
         q, _ = self.check_state(q)
         return pin.crba(self.model, self.data, self.to_pinocchio(q))
 
@@ -281,6 +384,24 @@ class System:
 
         ``h`` holds Coriolis, centrifugal and viscous damping terms,
         ``phi`` gravity; blocks follow ``passive_index``/``active_index``.
+
+        Parameters
+        ----------
+        q
+            Joint positions (n,) (rad, or m).
+        v
+            Joint velocities (n,) (rad/s, or m/s).
+
+        Returns
+        -------
+        PartitionedDynamics
+            M (n, n), h (n,) and phi (n,) (N m), with the blocks M11 ... M22,
+            h1, h2, phi1, phi2 and the derived terms of eqs. (8), (31) and (35).
+
+        Raises
+        ------
+        InputError
+            ``q`` or ``v`` is not n finite real numbers.
         """
         q, v = self.check_state(q, v)
         qp = self.to_pinocchio(q)
@@ -290,14 +411,41 @@ class System:
         return PartitionedDynamics(M, h, phi, self.blocks)
 
     def bias(self, q_pin: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """h + phi at a Pinocchio configuration, unchecked (hot path)."""
+        """h + phi at a Pinocchio configuration, unchecked (hot path).
+
+        Parameters
+        ----------
+        q_pin
+            A Pinocchio configuration (``model.nq``,), e.g. from
+            :meth:`to_pinocchio`.
+        v
+            Joint velocities (n,), a float array (rad/s, or m/s).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``h + phi`` (n,) (N m): Pinocchio's nonlinear effects (Coriolis,
+            centrifugal and gravity terms) plus the viscous damping ``D v``.
+        """
         b = pin.nonLinearEffects(self.model, self.data, q_pin, v)
         if self.damped:
             b += self.damping * v
         return b
 
     def full_torque(self, tau: np.ndarray) -> np.ndarray:
-        """Generalized force S^T tau with the active torques in place."""
+        """Generalized force S^T tau with the active torques in place.
+
+        Parameters
+        ----------
+        tau
+            Active torques (m,) (N m), ordered as ``active_joints``.
+
+        Returns
+        -------
+        numpy.ndarray
+            The generalized force (n,), a new array: ``tau`` at the active
+            joints, zero at the passive ones.
+        """
         full = np.zeros(self.n)
         full[self.active_index] = tau
         return full
@@ -307,6 +455,27 @@ class System:
 
         Computed by Pinocchio's ABA with the URDF's viscous damping
         subtracted from the generalized force (ABA itself ignores it).
+
+        Parameters
+        ----------
+        q
+            Joint positions (n,) (rad, or m).
+        v
+            Joint velocities (n,) (rad/s, or m/s).
+        tau
+            Active torques (m,) (N m, or N), ordered as ``active_joints``.
+
+        Returns
+        -------
+        numpy.ndarray
+            The accelerations qdd (n,) (rad/s^2, or m/s^2).
+
+        Raises
+        ------
+        InputError
+            ``q``, ``v`` or ``tau`` malformed (wrong length, non-finite).
+        SimulationError
+            The accelerations are not finite (overflow, e.g. |v| ~ 1e200).
         """
         q, v = self.check_state(q, v)
         tau = self.check_torque(tau)
@@ -317,7 +486,27 @@ class System:
         return qdd
 
     def accelerations(self, q_pin: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """Unchecked forward dynamics at a Pinocchio configuration (hot path)."""
+        """Unchecked forward dynamics at a Pinocchio configuration (hot path).
+
+        The simulators call it at every integration stage; :meth:`forward_dynamics`
+        is the checked entry. Viscous damping is subtracted from the
+        generalized force, as there.
+
+        Parameters
+        ----------
+        q_pin
+            A Pinocchio configuration (``model.nq``,), e.g. from
+            :meth:`to_pinocchio`.
+        v
+            Joint velocities (n,), a float array (rad/s, or m/s).
+        tau
+            Active torques (m,), a float array (N m, or N).
+
+        Returns
+        -------
+        numpy.ndarray
+            The accelerations qdd (n,), by Pinocchio's ABA.
+        """
         full = self._tau_full
         if self.damped:
             np.multiply(self.damping, v, out=full)
@@ -332,6 +521,27 @@ class System:
 
         With x = (q, v): A = [[0, I], [d qdd/dq, d qdd/dv]], B = [[0], [M^-1 S^T]],
         from Pinocchio's ABA derivatives (damping included in d qdd/dv).
+
+        Parameters
+        ----------
+        q
+            Joint positions (n,) of the operating point (rad, or m).
+        v
+            Joint velocities (n,) (rad/s, or m/s); zeros at an equilibrium.
+        tau
+            Active torques (m,) (N m, or N), e.g. ``phi2`` at an equilibrium.
+
+        Returns
+        -------
+        A : numpy.ndarray
+            The state matrix (2n, 2n).
+        B : numpy.ndarray
+            The input matrix (2n, m).
+
+        Raises
+        ------
+        InputError
+            ``q``, ``v`` or ``tau`` malformed (wrong length, non-finite).
         """
         q, v = self.check_state(q, v)
         tau = self.check_torque(tau)
@@ -350,17 +560,69 @@ class System:
     # -- energy ----------------------------------------------------------
 
     def kinetic_energy(self, q, v) -> float:
-        """T = 1/2 v^T M(q) v."""
+        """T = 1/2 v^T M(q) v.
+
+        Parameters
+        ----------
+        q
+            Joint positions (n,) (rad, or m).
+        v
+            Joint velocities (n,) (rad/s, or m/s).
+
+        Returns
+        -------
+        float
+            The kinetic energy (J).
+
+        Raises
+        ------
+        InputError
+            ``q`` or ``v`` is not n finite real numbers.
+        """
         q, v = self.check_state(q, v)
         return float(pin.computeKineticEnergy(self.model, self.data, self.to_pinocchio(q), v))
 
     def potential_energy(self, q) -> float:
-        """Gravitational potential energy V(q), zero at the world origin."""
+        """Gravitational potential energy V(q), zero at the world origin.
+
+        Parameters
+        ----------
+        q
+            Joint positions (n,) (rad, or m).
+
+        Returns
+        -------
+        float
+            V(q) (J).
+
+        Raises
+        ------
+        InputError
+            ``q`` is not n finite real numbers.
+        """
         q, _ = self.check_state(q)
         return float(pin.computePotentialEnergy(self.model, self.data, self.to_pinocchio(q)))
 
     def energy(self, q, v) -> float:
-        """Total mechanical energy T + V."""
+        """Total mechanical energy T + V.
+
+        Parameters
+        ----------
+        q
+            Joint positions (n,) (rad, or m).
+        v
+            Joint velocities (n,) (rad/s, or m/s).
+
+        Returns
+        -------
+        float
+            T + V (J).
+
+        Raises
+        ------
+        InputError
+            ``q`` or ``v`` is not n finite real numbers.
+        """
         return self.kinetic_energy(q, v) + self.potential_energy(q)
 
     # -- special configurations ----------------------------------------

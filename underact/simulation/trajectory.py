@@ -21,6 +21,34 @@ class Trajectory:
     (the torque applied from that sample on), ``mode`` (N,) strings.
 
     Save with :meth:`save` (``.csv`` or ``.npz``), read with :meth:`load`.
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Sample times (N,) (s), non-empty.
+    q : numpy.ndarray
+        Joint positions (N, n) (rad, or m), in model order.
+    v : numpy.ndarray
+        Joint velocities (N, n) (rad/s, or m/s).
+    tau : numpy.ndarray
+        Active torques (N, m) (N m, or N) applied from each sample on; a
+        vector (N,) is read as one active joint.
+    mode : numpy.ndarray
+        The controller's mode at each sample (N,) strings, e.g.
+        ``"swing-up"`` and ``"balance"``.
+    joint_names : tuple of str
+        Names of the n columns of ``q``/``v`` (default ``q0``, ``q1``, ...).
+    active_joints : tuple of str
+        Names of the m columns of ``tau`` (default ``tau0``, ...).
+    saturated : numpy.ndarray
+        Whether the controller clipped its torque at each sample (N,) bool
+        (default all False).
+
+    Raises
+    ------
+    InputError
+        Non-numeric or mis-shaped arrays (every one must have N rows), q and v
+        of different shapes, or names that do not match the columns.
     """
 
     t: np.ndarray
@@ -85,7 +113,18 @@ class Trajectory:
         return np.max(np.abs(self.tau), axis=0)
 
     def first_time(self, mode: str) -> float | None:
-        """Time of the first sample in ``mode`` (None if never)."""
+        """Time of the first sample in ``mode`` (None if never).
+
+        Parameters
+        ----------
+        mode
+            A controller mode, e.g. ``"balance"``.
+
+        Returns
+        -------
+        float or None
+            The time (s) of the first sample whose mode is ``mode``, or None.
+        """
         hits = np.flatnonzero(self.mode == mode)
         return float(self.t[hits[0]]) if hits.size else None
 
