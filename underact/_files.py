@@ -138,11 +138,22 @@ def check_size(path: Path, limit: int | None = None) -> int:
     return size
 
 
-def read_limit() -> int:
-    """The largest file read: ``UNDERACT_MAX_FILE_BYTES`` or :data:`MAX_READ_BYTES`."""
+def read_limit(default: int = MAX_READ_BYTES) -> int:
+    """The largest file read: ``UNDERACT_MAX_FILE_BYTES`` when set, else ``default``.
+
+    Parameters
+    ----------
+    default
+        The limit of this kind of file (bytes).
+
+    Returns
+    -------
+    int
+        The limit in bytes.
+    """
     value = os.environ.get("UNDERACT_MAX_FILE_BYTES")
     if value is None:
-        return MAX_READ_BYTES
+        return default
     try:
         return int(value)
     except ValueError:
@@ -151,10 +162,24 @@ def read_limit() -> int:
 
 def safe_name(name: str, fallback: str = "robot") -> str:
     """``name`` as one path component: runs of anything but letters, digits,
-    ``.``, ``_`` and ``-`` become ``_``, and leading dots go, so ``../x`` or
-    ``/etc`` cannot climb out of a folder."""
-    cleaned = re.sub(r"[^A-Za-z0-9._-]+", "_", str(name)).lstrip(".")
-    return cleaned.strip("_") or fallback
+    ``.``, ``_`` and ``-``, and runs of dots, become one ``_``, and the ends
+    lose dots and underscores, so ``../x`` or ``/etc`` cannot climb out of
+    a folder (``/../../victim`` gives ``victim``, ``..`` the ``fallback``).
+
+    Parameters
+    ----------
+    name
+        A name read from a file.
+    fallback
+        What an empty result becomes.
+
+    Returns
+    -------
+    str
+        The path component.
+    """
+    cleaned = re.sub(r"(?:[^A-Za-z0-9._-]|\.{2,})+", "_", str(name))
+    return re.sub(r"_+", "_", cleaned).strip("._-") or fallback
 
 
 def write_json(path, data, indent: int | None = 1, creates_folders: bool = True) -> Path:

@@ -238,7 +238,7 @@ def test_override_ignores_a_stale_transmission(tmp_path):
 
 
 @pytest.mark.parametrize("edit, message", [
-    (('<mass value="1.0"/>', '<mass value="-1.0"/>'), "link 'link1' has mass -1 kg"),
+    (('<mass value="1.0"/>', '<mass value="-1.0"/>'), r"link 'link1': <mass value=...> must not be negative"),
     (('<mass value="1.0"/>\n      <inertia ixx="0.01" ixy="0" ixz="0" iyy="1.0" iyz="0" izz="1.0"/>',
       '<mass value="0.0"/>\n      <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>'),
      r"M\(q\) is singular or indefinite at every configuration tried: joint\(s\) \['elbow'\] move no mass "

@@ -9,6 +9,7 @@ import json
 import os
 import re
 import subprocess
+import sys
 import sysconfig
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
@@ -604,3 +605,46 @@ def test_plot_arguments_are_checked(acrobot, tmp_path):
         plot_reference(ua.ArctanReference(acrobot, alpha=1.0), acrobot, joint=5)
     with pytest.raises(ua.InputError, match="a file to write must be a path"):
         run.save(5)
+
+
+# -- hostile files (the defects of the hardening issue) -------------------------
+
+
+def test_a_tiny_csv_spanning_years_is_refused_at_once(acrobot, tmp_path):
+    """Two rows, t = 0 and 1e9 s: it tried to allocate 224 GiB."""
+    path = ua.Trajectory([0.0, 1e9], np.zeros((2, 2)), np.zeros((2, 2)), np.zeros((2, 1)), ["a", "a"],
+                         acrobot.joint_names, acrobot.active_joints).save(tmp_path / "long.csv")
+    done = subprocess.run([sys.executable, "-m", "underact.apps.cli", "play", str(path), str(ACROBOT), "--html",
+                           str(tmp_path / "long.html")], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 1 and "spans 1e+09 s" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_a_long_trajectory_is_thinned_to_the_frame_cap(acrobot, tmp_path, monkeypatch):
+    monkeypatch.setattr(playback, "MAX_FRAMES", 50)
+    run = two_modes(acrobot, duration=100.0)
+    with pytest.warns(ua.UnderactWarning, match=r"would take 3001 frames; showing 50"):
+        page = export_html(acrobot, run, tmp_path / "long.html")
+    clip = animation_clips(page_commands(page))["/meshcat/underact/robot/elbow"]
+    assert len(track(clip, "position")["keys"]) == 50
+
+
+def test_columns_are_matched_to_joints_by_name(acrobot, tmp_path):
+    run = two_modes(acrobot)
+    run.q[:, 1] += 0.5  # the elbow differs from the shoulder
+    swapped = ua.Trajectory(run.t, run.q[:, ::-1], run.v[:, ::-1], run.tau, run.mode, ("elbow", "shoulder"))
+    same = export_html(acrobot, run, tmp_path / "a.html")
+    reordered = export_html(acrobot, swapped, tmp_path / "b.html")
+    assert animation_clips(page_commands(same)) == animation_clips(page_commands(reordered))
+    foreign = ua.Trajectory(run.t, run.q, run.v, run.tau, run.mode, ("foo", "bar"))
+    with pytest.raises(InputError, match=r"columns are for joints \['foo', 'bar'\].*another robot"):
+        export_html(acrobot, foreign, tmp_path / "c.html")
+
+
+def test_node_names_stay_apart(tmp_path):
+    text = (URDF / "acrobot.urdf").read_text().replace('"shoulder"', '"arm/1"').replace('"elbow"', '"arm_1"')
+    path = tmp_path / "names.urdf"
+    path.write_text(text)
+    system = ua.load(path)
+    page = export_html(system, two_modes(system), tmp_path / "names.html")
+    clips = animation_clips(page_commands(page))
+    assert {"/meshcat/underact/robot/arm%2F1", "/meshcat/underact/robot/arm_1"} <= set(clips)

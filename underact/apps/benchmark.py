@@ -253,6 +253,20 @@ def import_rows(quick: bool) -> list[Row]:
             Row("import", "-", "import underact", ours, "s", base, ours / base)]
 
 
+def long_chain_rows(quick: bool) -> list[Row]:
+    """Loading a long planar chain (300 links; 60 in quick mode), in a fresh
+    interpreter: wall time and peak memory. Pinocchio's ``Data`` grows as
+    n^3 (its second-order derivative tensors), so the system makes one."""
+    links = 60 if quick else 300
+    code = ("import resource, time, underact as ua; t = time.perf_counter(); "
+            f"ua.models.planar_chain([1.0] * {links}, [0.1] * {links}, passive=[0]); "
+            "print(time.perf_counter() - t, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
+    wall, peak_kb = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                   check=True).stdout.split()
+    return [Row("load", f"chain{links}", "planar_chain, wall time", float(wall), "s"),
+            Row("load", f"chain{links}", "planar_chain, peak memory of the process", float(peak_kb) / 1024, "MB")]
+
+
 def run_benchmarks(quick: bool = False) -> dict:
     """Every row, and the machine they ran on.
 
@@ -268,8 +282,8 @@ def run_benchmarks(quick: bool = False) -> dict:
         ``machine`` (:func:`machine_description`), ``quick`` and ``rows``
         (each a :class:`Row` as a dict).
     """
-    rows = (import_rows(quick) + latency_rows(quick) + simulation_rows(quick) + batch_rows(quick)
-            + drake_rows(quick))
+    rows = (import_rows(quick) + long_chain_rows(quick) + latency_rows(quick) + simulation_rows(quick)
+            + batch_rows(quick) + drake_rows(quick))
     return {"machine": machine_description(), "quick": quick, "rows": [asdict(r) for r in rows]}
 
 

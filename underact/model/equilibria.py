@@ -5,22 +5,26 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from ..exceptions import ModelError
 from .coordinates import Coordinates, wrap_angles
 
 __all__ = ["potential_extremum"]
 
 
-def potential_extremum(model: pin.Model, coordinates: Coordinates, starts: tuple[np.ndarray, np.ndarray],
-                       limits: list[tuple[float | None, float | None]], angles: np.ndarray,
-                       sign: float) -> np.ndarray:
+def potential_extremum(model: pin.Model, data: pin.Data, coordinates: Coordinates,
+                       starts: tuple[np.ndarray, np.ndarray], limits: list[tuple[float | None, float | None]],
+                       angles: np.ndarray, sign: float) -> np.ndarray:
     """The configuration of least (``sign`` +1) or greatest (-1) potential
     energy: L-BFGS-B from eight starts drawn in ``starts`` (lower, upper),
     within ``limits`` (per coordinate, None for unbounded), then Newton
     steps on phi(q) = 0; the coordinates flagged in ``angles`` wrapped to
-    [-pi, pi)."""
+    [-pi, pi). ``data`` is the model's workspace (a long chain's costs
+    hundreds of MB: one is reused).
+
+    Raises :class:`ModelError` when no start has a finite potential energy
+    (an overflowing gravity, say)."""
     from scipy.optimize import minimize
 
-    data = model.createData()
     rng = np.random.default_rng(0)
     best, best_value = None, np.inf
 
@@ -34,6 +38,9 @@ def potential_extremum(model: pin.Model, coordinates: Coordinates, starts: tuple
         res = minimize(objective, rng.uniform(*starts), jac=True, method="L-BFGS-B", bounds=limits)
         if res.fun < best_value - 1e-12:
             best, best_value = res.x, res.fun
+    if best is None:
+        raise ModelError(f"the potential energy is not finite anywhere tried (|g| = "
+                         f"{np.max(np.abs(model.gravity.linear)):g} m/s^2 overflows it)")
     best = wrap_angles(_polish(model, data, coordinates, best), angles)
     best[np.abs(best) < 1e-9] = 0.0
     return best

@@ -555,6 +555,9 @@ class System:
         A[n:, n:] = ddq_dv - minv * self.damping  # d/dv of M^-1 (-D v)
         B = np.zeros((2 * n, self.n_active))
         B[n:, :] = minv[:, self.active_index]
+        if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):  # overflow, e.g. |v| ~ 1e200
+            raise SimulationError(f"{self.source}: the linearization is not finite at q = {q.tolist()}, "
+                                  f"v = {v.tolist()}, tau = {tau.tolist()}")
         return A, B
 
     # -- energy ----------------------------------------------------------
@@ -580,7 +583,11 @@ class System:
             ``q`` or ``v`` is not n finite real numbers.
         """
         q, v = self.check_state(q, v)
-        return float(pin.computeKineticEnergy(self.model, self.data, self.to_pinocchio(q), v))
+        energy = float(pin.computeKineticEnergy(self.model, self.data, self.to_pinocchio(q), v))
+        if not np.isfinite(energy):  # overflow, e.g. |v| ~ 1e200
+            raise SimulationError(f"{self.source}: the kinetic energy is not finite at q = {q.tolist()}, "
+                                  f"v = {v.tolist()}")
+        return energy
 
     def potential_energy(self, q) -> float:
         """Gravitational potential energy V(q), zero at the world origin.
@@ -646,7 +653,11 @@ class System:
     def _potential_extremum(self, sign: float) -> np.ndarray:
         limits = [(None, None) if j.kind == "continuous" or not np.isfinite(j.lower) else (j.lower, j.upper)
                   for j in self.joints]
-        return potential_extremum(self.model, self.coordinates, self.sampling_bounds(), limits, self.is_angle, sign)
+        try:
+            return potential_extremum(self.model, self.data, self.coordinates, self.sampling_bounds(), limits,
+                                      self.is_angle, sign)
+        except ModelError as err:
+            raise ModelError(f"{self.source}: {err}") from None
 
     def sampling_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Ranges to sample each coordinate over: the URDF limits, or

@@ -11,13 +11,22 @@ XML itself first and hands Pinocchio a normalized text:
 - urdfdom's own stderr lines never reach the user: they are captured, and
   an error names the file and the culprit instead.
 
-Mimic joints are refused (Pinocchio would make them independent degrees of
-freedom). :func:`resolve_meshes` finds every mesh of the visuals before
+urdfdom drops an ``<inertial>`` whose numbers it cannot parse (a decimal
+comma, ``nan``) and loads the link massless, and it accepts empty or
+inverted limits and negative damping; so every number of the file is read
+here first, and refused with the link or joint and the attribute named:
+not a number, not finite, a lower limit above the upper one, negative
+damping, friction, effort or speed, a movable joint with a zero-length
+axis. So are duplicate names, joints that name undefined links, a link
+with two parents, a cycle, and mimic joints (Pinocchio would make them
+independent degrees of freedom). Files over :data:`URDF_MAX_BYTES` are
+refused before parsing. :func:`resolve_meshes` finds every mesh of the visuals before
 anything is drawn, so a missing one is known before a run, not after it.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 import xml.etree.ElementTree as ET
@@ -28,12 +37,36 @@ from pathlib import Path
 
 import pinocchio as pin
 
-from ..exceptions import ModelError
+from .._files import check_size, read_limit
+from ..exceptions import InputError, ModelError
 
 __all__ = ["UrdfDocument", "read_urdf", "build_model", "resolve_meshes", "MeshReport", "build_visual_model"]
 
 #: The link Drake and others treat as defined even when a file does not define it.
 WORLD = "world"
+
+#: Largest URDF read by default (bytes): 16 MiB; the environment variable
+#: ``UNDERACT_MAX_FILE_BYTES`` overrides it.
+URDF_MAX_BYTES = 16 * 2**20
+
+#: The numeric attributes of a URDF: element -> {attribute: count of numbers}.
+_NUMBERS = {
+    "origin": {"xyz": 3, "rpy": 3},
+    "mass": {"value": 1},
+    "inertia": {name: 1 for name in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")},
+    "axis": {"xyz": 3},
+    "limit": {"lower": 1, "upper": 1, "effort": 1, "velocity": 1},
+    "dynamics": {"damping": 1, "friction": 1},
+    "box": {"size": 3},
+    "cylinder": {"radius": 1, "length": 1},
+    "sphere": {"radius": 1},
+    "mesh": {"scale": 3},
+    "color": {"rgba": 4},
+}
+#: Attributes that must not be negative.
+_NON_NEGATIVE = {("mass", "value"), ("limit", "effort"), ("limit", "velocity"), ("dynamics", "damping"),
+                 ("dynamics", "friction")}
+_MOVABLE = ("revolute", "continuous", "prismatic", "floating", "planar")
 
 
 @dataclass(frozen=True)
@@ -74,6 +107,10 @@ def read_urdf(path: str | Path) -> UrdfDocument:
     if not path.is_file():
         raise ModelError(f"URDF file not found: {path}")
     try:
+        check_size(path, read_limit(URDF_MAX_BYTES))
+    except InputError as err:
+        raise ModelError(str(err)) from None
+    try:
         tree = ET.parse(path)
     except ET.ParseError as err:
         raise ModelError(f"malformed URDF {path}: {err}") from None
@@ -83,6 +120,8 @@ def read_urdf(path: str | Path) -> UrdfDocument:
     if robot.tag != "robot":
         raise ModelError(f"{path}: root element is <{robot.tag}>, expected <robot>")
     _refuse_mimic_joints(robot, path)
+    _check_numbers(robot, path)
+    _check_tree(robot, path)
     normalized = ET.fromstring(ET.tostring(robot))
     _add_implicit_world(normalized)
     _absolute_mesh_paths(normalized, path.parent)
@@ -184,6 +223,88 @@ def _refuse_mimic_joints(robot: ET.Element, path: Path) -> None:
                 f"{path}: joint {joint.get('name')!r} is a mimic joint; underact refuses mimic "
                 "joints (Pinocchio would treat it as an independent degree of freedom)"
             )
+
+
+def _check_numbers(robot: ET.Element, path: Path) -> None:
+    """Every numeric attribute of every link and joint, read as urdfdom would
+    read it but refused when it cannot be (urdfdom drops it silently)."""
+    for kind in ("link", "joint"):
+        for owner in robot.findall(kind):
+            name = owner.get("name")
+            for element in owner.iter():
+                for attribute, count in _NUMBERS.get(element.tag, {}).items():
+                    text = element.get(attribute)
+                    if text is not None:
+                        _numbers(text, count, f"{path}: {kind} {name!r}: <{element.tag} {attribute}=...>",
+                                 (element.tag, attribute) in _NON_NEGATIVE)
+            if kind == "joint":
+                _check_joint(owner, path)
+
+
+def _numbers(text: str, count: int, where: str, non_negative: bool) -> list[float]:
+    parts = text.split()
+    try:
+        values = [float(part) for part in parts]
+    except ValueError:
+        values = None
+    if values is None or len(values) != count:
+        raise ModelError(f"{where} must be {count} number{'s' * (count > 1)}, got {text!r}")
+    if not all(math.isfinite(value) for value in values):
+        raise ModelError(f"{where} must be finite, got {text!r}")
+    if non_negative and any(value < 0 for value in values):
+        raise ModelError(f"{where} must not be negative, got {text!r}")
+    return values
+
+
+def _check_joint(joint: ET.Element, path: Path) -> None:
+    """Limits that describe a range, and an axis that is a direction."""
+    name, kind = joint.get("name"), joint.get("type")
+    limit = joint.find("limit")
+    if kind in ("revolute", "prismatic") and limit is not None and \
+            limit.get("lower") is not None and limit.get("upper") is not None:
+        lower, upper = float(limit.get("lower")), float(limit.get("upper"))
+        if lower > upper:
+            raise ModelError(f"{path}: joint {name!r}: <limit lower={lower:g} upper={upper:g}> is an empty range "
+                             "(lower above upper)")
+    axis = joint.find("axis")
+    if kind in _MOVABLE and axis is not None and axis.get("xyz") is not None:
+        if math.hypot(*(float(x) for x in axis.get("xyz").split())) < 1e-12:
+            raise ModelError(f"{path}: joint {name!r} has a zero-length axis {axis.get('xyz')!r}")
+
+
+def _check_tree(robot: ET.Element, path: Path) -> None:
+    """Unique names, joints between defined links, one parent per link, no cycle."""
+    links = [link.get("name") for link in robot.findall("link")]
+    joints = robot.findall("joint")
+    for kind, names in (("link", links), ("joint", [joint.get("name") for joint in joints])):
+        seen = set()
+        for name in names:
+            if name in seen:
+                raise ModelError(f"{path}: {kind} name {name!r} appears twice")
+            seen.add(name)
+    known = set(links) | {WORLD}
+    parent_of = {}
+    for joint in joints:
+        ends = [joint.find(end) for end in ("parent", "child")]
+        if any(end is None or end.get("link") is None for end in ends):
+            raise ModelError(f"{path}: joint {joint.get('name')!r} needs <parent link=...> and <child link=...>")
+        parent, child = (end.get("link") for end in ends)
+        for end, link in (("parent", parent), ("child", child)):
+            if link not in known:
+                raise ModelError(f"{path}: joint {joint.get('name')!r} names {end} link {link!r}, which the file "
+                                 "does not define")
+        if child in parent_of:
+            raise ModelError(f"{path}: link {child!r} is the child of two joints, {parent_of[child][0]!r} and "
+                             f"{joint.get('name')!r}")
+        parent_of[child] = (joint.get("name"), parent)
+    for start in parent_of:
+        link, visited = start, [start]
+        while link in parent_of:
+            link = parent_of[link][1]
+            if link == start:
+                raise ModelError(f"{path}: the joints form a cycle: link {start!r} is its own ancestor "
+                                 f"(through {' -> '.join(visited)})")
+            visited.append(link)
 
 
 def _add_implicit_world(robot: ET.Element) -> None:

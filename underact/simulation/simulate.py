@@ -93,6 +93,9 @@ def simulate(
     for k in range(steps + 1):
         t = k * dt
         q_out[k], v_out[k] = q, v
+        # the controller sees the plant's state read-only: a law that edits its
+        # arguments gets an error instead of moving the plant
+        q.flags.writeable = v.flags.writeable = False
         if k % control_every == 0:
             before = getattr(controller, "saturation_count", 0)
             tau = _control(controller, t, q, v, m)

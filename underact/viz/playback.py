@@ -53,6 +53,10 @@ __all__ = ["play", "export_html", "check_visuals", "PAGE_SUFFIXES"]
 
 #: What :func:`export_html` writes.
 PAGE_SUFFIXES = (".html", ".htm")
+#: The most frames a page or a live playback holds (11 minutes at 30 fps).
+MAX_FRAMES = 20_000
+#: The longest playback, in seconds of wall time.
+MAX_PLAY_SECONDS = 24 * 3600.0
 
 _ROOT = "underact"
 
@@ -127,7 +131,7 @@ def play(
         A mesh file of the URDF cannot be found or drawn.
     """
     speed = positive_number(speed, "speed")
-    times, frames, modes = _resample(system, trajectory, positive_number(fps, "fps"))
+    times, frames, modes = _resample(system, trajectory, positive_number(fps, "fps"), speed)
     ghost = _check_ghost(system, ghost)
     scene = _Scene(system, _unique(modes))  # may refuse a mesh format: before any viewer starts
     if viewer is None:
@@ -241,7 +245,7 @@ class _Scene:
         self.system = system
         self.modes = modes  # the controller modes, one label each
         self.model = system.model
-        self.data = system.model.createData()
+        self.data = system.data  # a long chain's Data costs hundreds of MB: the system's is reused
         self.reach = _reach(system)
         visuals, bare = _visual_bodies(system)
         self.bodies = visuals + _skeleton_bodies(system, self.reach, bare) if visuals else \
@@ -312,7 +316,7 @@ class _View:
     @classmethod
     def of(cls, system: System, reach: float) -> _View:
         model = system.model
-        data = model.createData()
+        data = system.data
         jacobian = pin.computeJointJacobians(model, data, pin.neutral(model))
         roots = [j for j in range(1, model.njoints) if model.parents[j] == 0]
         origins = np.array([data.oMi[j].translation for j in roots])
@@ -584,16 +588,46 @@ def _shared_viewer() -> meshcat.Visualizer:
     return _shared
 
 
-def _resample(system: System, trajectory: Trajectory, fps: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _resample(system: System, trajectory: Trajectory, fps: float,
+              speed: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Frames every 1/fps s from the trajectory's start: times (from 0),
-    configurations interpolated linearly, and the mode in force."""
-    _check_trajectory(system, trajectory)
+    configurations interpolated linearly, and the mode in force.
+
+    A span that would play longer than :data:`MAX_PLAY_SECONDS` at ``speed``
+    is refused; more than :data:`MAX_FRAMES` frames are thinned to that
+    many (a lower frame rate), with a warning."""
+    q = _columns(system, trajectory)
     t = trajectory.t
-    times = np.arange(int(round((t[-1] - t[0]) * fps)) + 1) / fps
+    span = float(t[-1] - t[0])
+    if span / speed > MAX_PLAY_SECONDS:
+        raise InputError(f"the trajectory spans {span:g} s: played at speed {speed:g} it would last "
+                         f"{span / speed / 3600:.3g} h, past the {MAX_PLAY_SECONDS / 3600:g} h that playback shows; "
+                         "play a part of it or raise the speed")
+    count = int(round(span * fps)) + 1
+    if count > MAX_FRAMES:
+        fps = (MAX_FRAMES - 1) / span
+        warnings.warn(f"the trajectory's {span:g} s would take {count} frames; showing {MAX_FRAMES} "
+                      f"({fps:.3g} per second of trajectory time)", UnderactWarning, stacklevel=3)
+        count = MAX_FRAMES
+    times = np.arange(count) / fps
     at = np.minimum(t[0] + times, t[-1])
-    frames = np.column_stack([np.interp(at, t, column) for column in trajectory.q.T])
+    frames = np.column_stack([np.interp(at, t, column) for column in q.T])
     modes = trajectory.mode[np.searchsorted(t, at, side="right") - 1]
     return times, frames, modes
+
+
+def _columns(system: System, trajectory: Trajectory) -> np.ndarray:
+    """The trajectory's q with its columns in the system's joint order,
+    matched by name (a file's columns may come in another order); unnamed
+    columns (``q0, q1, ...``) are taken in order."""
+    _check_trajectory(system, trajectory)
+    names = list(trajectory.joint_names)
+    if names == [f"q{i}" for i in range(system.n)] or names == list(system.joint_names):
+        return trajectory.q
+    if sorted(names) != sorted(system.joint_names):
+        raise InputError(f"the trajectory's columns are for joints {names}, but {system.source} has joints "
+                         f"{list(system.joint_names)}: is it a run of another robot?")
+    return trajectory.q[:, [names.index(joint) for joint in system.joint_names]]
 
 
 def _check_trajectory(system: System, trajectory: Trajectory) -> None:
@@ -632,7 +666,9 @@ def _label_node(mode: str) -> str:
 
 
 def _node_name(name: str) -> str:
-    return name.replace("/", "_") or "_"  # "/" separates meshcat path elements
+    """``name`` as one meshcat path element, one to one: "/" separates path
+    elements, so it (and "%", the escape) are percent-encoded."""
+    return name.replace("%", "%25").replace("/", "%2F") or "%"
 
 
 def _translation(p: np.ndarray) -> np.ndarray:
