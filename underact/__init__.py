@@ -23,9 +23,11 @@ from .control import (
     EnergyShapingReference,
     HomoclinicReference,
     NonCollocatedPFL,
+    PlanReference,
     Reference,
     Supervisor,
     TimeReference,
+    TVLQR,
     swing_up,
 )
 from .exceptions import (
@@ -39,7 +41,8 @@ from .exceptions import (
     UnderactWarning,
 )
 from .model import CouplingReport, JointInfo, PartitionedDynamics, System, inertial_coupling, load, models, resources
-from .simulation import SwingUpResult, Trajectory, batch, evaluate_swing_up, simulate
+from .planning import PlanWeights, SwingUpPlan, plan_swing_up
+from .simulation import RealAIGymScore, SwingUpResult, Trajectory, batch, evaluate_swing_up, realaigym_score, simulate
 
 __version__ = version("underact")
 
@@ -71,7 +74,14 @@ __all__ = [
     "ArctanReference",
     "EnergyShapingReference",
     "HomoclinicReference",
+    "PlanReference",
+    "TVLQR",
     "swing_up",
+    "plan_swing_up",
+    "SwingUpPlan",
+    "PlanWeights",
+    "realaigym_score",
+    "RealAIGymScore",
     "evaluate_swing_up",
     "SwingUpResult",
     "simulate",

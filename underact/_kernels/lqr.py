@@ -7,7 +7,7 @@ import numpy as np
 from ._jit import inlined, kernel
 from .angles import wrap_angle
 
-__all__ = ["LQRLaw"]
+__all__ = ["LQRLaw", "TrackingLQRLaw"]
 
 
 @inlined
@@ -115,3 +115,49 @@ class LQRLaw:
         cost = np.empty(len(q))
         _cost_rows(q, v, *self._cost, cost)
         return cost
+
+
+@kernel
+def _tracking_torque(q, v, q_ref, v_ref, tau_ref, K, wrap, dx, tau):
+    """``tau = tau_ref - K (x - x_ref)`` about a moving reference: angle
+    errors wrapped, velocity errors ``v - v_ref``."""
+    n = q.size
+    for j in range(n):
+        error = q[j] - q_ref[j]
+        dx[j] = wrap_angle(error) if wrap[j] else error
+        dx[n + j] = v[j] - v_ref[j]
+    for i in range(tau.size):
+        s = tau_ref[i]
+        for j in range(dx.size):
+            s -= K[i, j] * dx[j]
+        tau[i] = s
+
+
+class TrackingLQRLaw:
+    """A time-varying LQR along a sampled trajectory, compiled.
+
+    Parameters
+    ----------
+    q_ref, v_ref
+        The trajectory's states at its samples (K, n).
+    tau_ref
+        Its torques (K, m).
+    gains
+        One gain (m, 2n) per sample (K, m, 2n).
+    wrap
+        Which joints are angles.
+    """
+
+    def __init__(self, q_ref: np.ndarray, v_ref: np.ndarray, tau_ref: np.ndarray, gains: np.ndarray,
+                 wrap: np.ndarray) -> None:
+        self._q, self._v, self._tau = (np.ascontiguousarray(x) for x in (q_ref, v_ref, tau_ref))
+        self._K = np.ascontiguousarray(gains)
+        self._wrap = wrap
+        self._dx = np.empty(2 * q_ref.shape[1])
+
+    def torque(self, k: int, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Torques (m,) at sample ``k`` for one checked state."""
+        tau = np.empty(self._tau.shape[1])
+        _tracking_torque(q, v, self._q[k], self._v[k], self._tau[k], self._K[k], self._wrap, self._dx, tau)
+        return tau
+

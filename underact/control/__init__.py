@@ -11,11 +11,13 @@ from .references import (
     ConstantReference,
     EnergyShapingReference,
     HomoclinicReference,
+    PlanReference,
     Reference,
     TimeReference,
 )
 from .supervisor import Supervisor
 from .swing_up import swing_up
+from .tvlqr import TVLQR
 
 __all__ = [
     "Controller",
@@ -29,5 +31,7 @@ __all__ = [
     "ArctanReference",
     "EnergyShapingReference",
     "HomoclinicReference",
+    "PlanReference",
+    "TVLQR",
     "swing_up",
 ]

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import LinAlgError, solve_continuous_are
+from scipy.linalg import LinAlgError, solve_continuous_are, solve_discrete_are
 
+from .._checks import positive_number
 from .._kernels.lqr import LQRLaw
 from ..exceptions import InputError
 from ..model.scales import natural_frequency, torque_scale
@@ -15,12 +16,17 @@ __all__ = ["LQR"]
 
 
 class LQR(Controller):
-    """``tau = tau_eq - K (x - x_eq)`` with ``K = R^-1 B^T S``.
+    """``tau = tau_eq - K (x - x_eq)``, the LQR of the linearization at an equilibrium.
 
-    S solves the continuous algebraic Riccati equation of the linearization
-    ``(A, B) = system.linearize(q_eq, 0, tau_eq)`` (scipy's CARE solver).
-    The angular entries of ``q - q_eq`` are wrapped to [-pi, pi), so the
-    controller balances every copy of the equilibrium modulo 2 pi.
+    Continuous time (default): S solves the algebraic Riccati equation of
+    ``(A, B) = system.linearize(q_eq, 0, tau_eq)`` and ``K = R^-1 B^T S``.
+    With a control step ``dt``: the design is on the RK4 step map with the
+    torque held, ``(A, B) = system.linearize_step(q_eq, 0, tau_eq, dt)``,
+    whose discrete Riccati equation (with ``Q dt`` and ``R dt`` a step) S
+    solves, and ``K = (R dt + B^T S B)^-1 B^T S A``; a time-varying LQR
+    along a plan ends in this S. The angular entries of ``q - q_eq`` are
+    wrapped to [-pi, pi), so the controller balances every copy of the
+    equilibrium modulo 2 pi.
 
     Parameters
     ----------
@@ -40,6 +46,8 @@ class LQR(Controller):
     torque_limit
         Saturation per active joint (N m, or N for a prismatic joint), a
         scalar or one per active joint (None: unlimited).
+    dt
+        The control step (s) for a discrete-time design (None: continuous).
 
     Attributes
     ----------
@@ -65,7 +73,7 @@ class LQR(Controller):
 
     mode = "balance"
 
-    def __init__(self, system: System, goal=None, Q=None, R=None, torque_limit=None) -> None:
+    def __init__(self, system: System, goal=None, Q=None, R=None, torque_limit=None, dt: float | None = None) -> None:
         super().__init__(system, torque_limit)
         n, m = system.n, system.n_active
         goal = system.upright_configuration() if goal is None else system.check_state(goal)[0]
@@ -87,15 +95,21 @@ class LQR(Controller):
         _check_weight(Q, "Q", definite=False)
         _check_weight(R, "R", definite=True)
         self.Q, self.R = Q, R
-        self.A, self.B = system.linearize(goal, np.zeros(n), self.tau_eq)
+        self.dt = None if dt is None else positive_number(dt, "dt")
         try:
-            self.S = solve_continuous_are(self.A, self.B, Q, R)
+            if self.dt is None:
+                self.A, self.B = system.linearize(goal, np.zeros(n), self.tau_eq)
+                self.S = solve_continuous_are(self.A, self.B, Q, R)
+                self.K = np.linalg.solve(R, self.B.T @ self.S)
+            else:
+                self.A, self.B = system.linearize_step(goal, np.zeros(n), self.tau_eq, self.dt)
+                self.S = solve_discrete_are(self.A, self.B, Q * self.dt, R * self.dt)
+                self.K = np.linalg.solve(R * self.dt + self.B.T @ self.S @ self.B, self.B.T @ self.S @ self.A)
         except (LinAlgError, ValueError) as err:
             raise InputError(
                 f"{system.source}: no LQR at q = {goal.tolist()}: the Riccati equation has no "
                 f"stabilizing solution ({err}); is the linearization stabilizable?"
             ) from None
-        self.K = np.linalg.solve(R, self.B.T @ self.S)
         self._law = LQRLaw(goal, self.tau_eq, self.K, self.S, angle_flags(system, np.arange(n)))
 
     def cost_to_go(self, q, v) -> float | np.ndarray:
@@ -134,7 +148,8 @@ class LQR(Controller):
         return self._law.cost(q, v)
 
     def closed_loop_eigenvalues(self) -> np.ndarray:
-        """Eigenvalues of A - B K (all in the open left half plane)."""
+        """Eigenvalues of A - B K: all in the open left half plane (continuous
+        time), or inside the unit circle (with ``dt``)."""
         return np.linalg.eigvals(self.A - self.B @ self.K)
 
     def compute(self, t, q, v):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._checks import positive_number
+from .._checks import nonnegative_number, positive_number
 from ..exceptions import InputError
 from .base import Controller
 from .lqr import LQR
@@ -39,6 +39,9 @@ class Supervisor(Controller):
     exit_threshold
         Cost-to-go above which a balancing run returns to swing-up; at least
         ``threshold`` (default ``4 * threshold``).
+    earliest
+        Time (s) before which balance never takes over: a tracker of a
+        planned swing-up hands over when the plan ends (default 0).
 
     Raises
     ------
@@ -49,7 +52,7 @@ class Supervisor(Controller):
     """
 
     def __init__(self, swing_up: Controller, balance: LQR, threshold: float,
-                 exit_threshold: float | None = None) -> None:
+                 exit_threshold: float | None = None, earliest: float = 0.0) -> None:
         if not isinstance(swing_up, Controller):
             raise InputError(f"swing_up must be an underact Controller (e.g. CollocatedPFL), got {swing_up!r}")
         if not isinstance(balance, LQR):
@@ -61,6 +64,7 @@ class Supervisor(Controller):
         self.swing_up = swing_up
         self.balance = balance
         self.threshold = positive_number(threshold, "threshold")
+        self.earliest = nonnegative_number(earliest, "earliest")
         self.exit_threshold = (4.0 * self.threshold if exit_threshold is None
                                else positive_number(exit_threshold, "exit_threshold"))
         if self.exit_threshold < self.threshold:
@@ -121,7 +125,7 @@ class Supervisor(Controller):
 
     def compute(self, t, q, v):
         balancing = self.mode == "balance"
-        if self.next_balancing(self.balance.value(q, v), balancing) != balancing:
+        if t >= self.earliest and self.next_balancing(self.balance.value(q, v), balancing) != balancing:
             self.mode = "swing-up" if balancing else "balance"
             self.switch_times.append(float(t))
         active = self.balance if self.mode == "balance" else self.swing_up
@@ -156,7 +160,8 @@ class Supervisor(Controller):
         InputError
             The swing-up controller has no batched law.
         """
-        balancing[:] = self.next_balancing(self.balance.value(Q, V), balancing)
+        if t >= self.earliest:
+            balancing[:] = self.next_balancing(self.balance.value(Q, V), balancing)
         swing = self.swing_up.batch_torques(t, Q, V, dynamics, balancing)
         balance = self.balance.batch_torques(t, Q, V, dynamics, balancing)
         return np.where(balancing[:, None], balance, swing)

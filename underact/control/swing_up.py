@@ -9,16 +9,22 @@ from .._checks import finite_number
 from ..exceptions import InputError, TorqueLimitError
 from ..model.scales import natural_frequency, torque_scale
 from ..model.system import System, check_system
-from .base import as_torque_limit
+from ..planning import SwingUpPlan, plan_swing_up
+from .base import Controller, as_torque_limit
 from .collocated import CollocatedPFL
 from .lqr import LQR
 from .noncollocated import NonCollocatedPFL
-from .references import EnergyShapingReference, HomoclinicReference
+from .references import EnergyShapingReference, HomoclinicReference, PlanReference
 from .supervisor import Supervisor
+from .tvlqr import TVLQR
 
 __all__ = ["swing_up", "METHODS"]
 
-METHODS = ("collocated", "noncollocated")
+METHODS = ("collocated", "noncollocated", "optimized")
+#: How the optimized method follows its plan: time-varying LQR on the full
+#: state, or collocated PFL (11) with the tracking outer loop (15) on the
+#: plan's active joints.
+TRACKERS = ("tvlqr", "pfl")
 
 # Default gains, in the system's own scales (w0 = sqrt(g / L), M g L), so one
 # set serves the paper's 1 m Acrobot and Pendubot and a 20 cm, 0.5 kg one.
@@ -47,6 +53,10 @@ NONCOLLOCATED_ALPHA, NONCOLLOCATED_ENERGY_GAIN = 0.6, 3.0
 #: period, and the zero dynamics (57) keep the time to be steered.
 NONCOLLOCATED_BANDWIDTH, NONCOLLOCATED_DAMPING = 1.0, 0.7
 
+#: PFL tracking of a plan: the outer loop (15) at 6 w0, well above the
+#: plan's own motion (about w0), damping as the collocated swing-up's.
+TRACKING_BANDWIDTH = 6.0
+
 #: Torque weight of the balance LQR, in units of 1 / (M g L)^2 (LQR's own
 #: default is 1): ten times dearer torque cuts the gains 2.6x (K = -319 for
 #: -827 N m/rad on the paper's Acrobot), and the states LQR recovers from
@@ -70,8 +80,10 @@ def swing_up(
     method: str = "collocated",
     torque_limit=None,
     goal=None,
+    plan=None,
+    tracking: str = "tvlqr",
     **gains,
-) -> Supervisor:
+) -> Controller:
     """A swing-up controller that hands over to LQR balance at ``goal``.
 
     ``collocated``: :class:`CollocatedPFL` (11) with the realizable outer
@@ -81,7 +93,12 @@ def swing_up(
     :class:`HomoclinicReference` (the goal, moved to put the zero dynamics
     (57) on the homoclinic orbit of their saddle). Either runs inside a
     :class:`Supervisor` that switches to :class:`LQR` when ``x^T S x`` falls
-    below its threshold.
+    below its threshold. ``optimized``: a swing-up planned by trajectory
+    optimization (:func:`underact.planning.plan_swing_up`) and tracked by
+    :class:`TVLQR` (``tracking="tvlqr"``, the default: its feedback acts on
+    every joint, the passive ones included) or by collocated PFL (11) with
+    the tracking outer loop (15) on the plan's active joints
+    (``tracking="pfl"``), handing over to a discrete LQR at the plan's end.
 
     Gains are expressed in the system's natural frequency ``w0 = sqrt(g/L)``
     and torque scale ``M g L``, so the defaults fit a 20 cm robot and a 1 m
@@ -102,11 +119,26 @@ def swing_up(
         swing-up tries again).
     goal
         Balance configuration (default: ``system.upright_configuration()``).
+    plan
+        For ``optimized``: a :class:`~underact.planning.SwingUpPlan`, or the
+        ``.npz`` file of one saved by :meth:`~underact.planning.SwingUpPlan.save`
+        (default: plan now, from hanging rest).
+    tracking
+        For ``optimized``: ``"tvlqr"`` or ``"pfl"``.
+    **gains
+        Overrides of the defaults (see above).
+
+    Returns
+    -------
+    Controller
+        A :class:`Supervisor`, or for ``optimized`` with ``"tvlqr"`` a
+        :class:`TVLQR` (which hands over to its LQR itself).
 
     Raises
     ------
     TorqueLimitError
-        When the limit is below the torque needed to hold the goal.
+        When the limit is below the torque needed to hold the goal, or no
+        swing-up within it was found (``optimized``).
 
     Examples
     --------
@@ -118,7 +150,11 @@ def swing_up(
     check_system(system)
     if method not in METHODS:
         raise InputError(f"method must be one of {METHODS}, got {method!r}")
+    if tracking not in TRACKERS:
+        raise InputError(f"tracking must be one of {TRACKERS}, got {tracking!r}")
     limit = as_torque_limit(torque_limit, system)
+    if method == "optimized":
+        return _optimized(system, goal, limit, plan, tracking, gains)
     known = {"alpha", "kp", "kd", "energy_gain", "nudge", "threshold", "exit_threshold", "Q", "R"}
     unknown = set(gains) - known
     if unknown:
@@ -141,6 +177,28 @@ def swing_up(
     threshold = gains.get("threshold", _default_threshold(balance, REACH))
     exit_threshold = gains.get("exit_threshold", EXIT_RATIO * threshold)
     return Supervisor(swing, balance, threshold=threshold, exit_threshold=exit_threshold)
+
+
+def _optimized(system: System, goal, limit, plan, tracking: str, gains: dict) -> Controller:
+    """Plan (or load) a swing-up, track it, balance at its end."""
+    unknown = set(gains) - {"kp", "kd", "threshold", "exit_threshold", "Q", "R"}
+    if unknown:
+        raise InputError(f"unknown gains {sorted(unknown)} for the optimized swing-up")
+    if plan is None:
+        plan = plan_swing_up(system, torque_limit=limit, goal=goal)
+    elif not isinstance(plan, SwingUpPlan):
+        plan = SwingUpPlan.load(plan)
+    R = gains.get("R", BALANCE_R * np.eye(system.n_active) / torque_scale(system) ** 2)
+    tracker = TVLQR(system, plan, Q=gains.get("Q"), R=R, torque_limit=limit)
+    if tracking == "tvlqr":
+        return tracker
+    bandwidth = TRACKING_BANDWIDTH * natural_frequency(system)
+    follower = CollocatedPFL(system, PlanReference(system, plan), kp=gains.get("kp", bandwidth**2),
+                             kd=gains.get("kd", 2 * COLLOCATED_DAMPING * bandwidth), outer_loop="tracking",
+                             torque_limit=limit)
+    threshold = gains.get("threshold", _default_threshold(tracker.balance, REACH))
+    return Supervisor(follower, tracker.balance, threshold=threshold,
+                      exit_threshold=gains.get("exit_threshold", EXIT_RATIO * threshold), earliest=plan.duration)
 
 
 def _collocated(system, goal, w0, limit, gains) -> CollocatedPFL:

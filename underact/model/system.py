@@ -18,10 +18,11 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .._checks import check_vector
+from .._checks import check_vector, positive_number
 from ..exceptions import AnnotationError, InputError, ModelError, SimulationError
 from .annotations import declared_active_joints, resolve_partition
 from .coordinates import Coordinates, wrap_angles
+from .discrete import rk4_step_jacobians
 from .dynamics import Blocks, PartitionedDynamics
 from .equilibria import potential_extremum
 from .inertias import check_inertias
@@ -559,6 +560,32 @@ class System:
             raise SimulationError(f"{self.source}: the linearization is not finite at q = {q.tolist()}, "
                                   f"v = {v.tolist()}, tau = {tau.tolist()}")
         return A, B
+
+    def linearize_step(self, q, v, tau, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """The linearization ``dx_next = A dx + B dtau`` of one RK4 step of
+        ``dt`` with the active torques held: the dynamics a digital
+        controller at that step sees (exact Jacobians, damping included).
+
+        Parameters
+        ----------
+        q, v
+            The state (n,).
+        tau
+            Active torques (m,), held over the step (N m).
+        dt
+            The step (s).
+
+        Returns
+        -------
+        A : numpy.ndarray
+            (2n, 2n), with x = (q, v).
+        B : numpy.ndarray
+            (2n, m).
+        """
+        q, v = self.check_state(q, v)
+        _, A, B = rk4_step_jacobians(self.model, self.data, self.coordinates.to_pinocchio, self.damping, q, v,
+                                     self.full_torque(self.check_torque(tau)), positive_number(dt, "dt"))
+        return A, B[:, self.active_index]
 
     # -- energy ----------------------------------------------------------
 

@@ -2,9 +2,9 @@
 the :class:`Trajectory` it records, and the swing-up metrics."""
 
 from .batch import BatchTrajectory, control_batch, simulate_batch
-from .metrics import SwingUpResult, evaluate_swing_up
+from .metrics import RealAIGymScore, SwingUpResult, evaluate_swing_up, realaigym_score
 from .simulate import simulate
 from .trajectory import Trajectory
 
 __all__ = ["simulate", "simulate_batch", "control_batch", "BatchTrajectory", "Trajectory", "SwingUpResult",
-           "evaluate_swing_up"]
+           "evaluate_swing_up", "realaigym_score", "RealAIGymScore"]

@@ -5,12 +5,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 from .._checks import nonnegative_number, positive_number
 from ..exceptions import InputError
 from ..model.system import System, check_system
 
-__all__ = ["SwingUpResult", "evaluate_swing_up"]
+__all__ = ["SwingUpResult", "evaluate_swing_up", "RealAIGymScore", "realaigym_score", "REALAIGYM_NORMALIZERS"]
 
 
 @dataclass(frozen=True)
@@ -91,3 +92,116 @@ def evaluate_swing_up(system: System, trajectory, goal=None, hold: float = 3.0,
     success = bool(trajectory.duration >= hold and final_error < tolerance)
     return SwingUpResult(success, trajectory.first_time("balance"), final_error,
                          trajectory.peak_torque, float(np.mean(trajectory.saturated)))
+
+
+#: RealAIGym's normalizers of the v2 score (``analysis/leaderboard.py``).
+REALAIGYM_NORMALIZERS = {"swing_up_time": 20.0, "energy": 60.0, "torque_cost": 20.0, "smoothness": 0.1,
+                         "velocity_cost": 400.0}
+
+
+@dataclass(frozen=True)
+class RealAIGymScore:
+    """The RealAIGym simulation leaderboard's v2 score of one run.
+
+    Attributes
+    ----------
+    success : bool
+        The end-effector is "up" over a final unbroken stretch that starts
+        before the last sample.
+    swing_up_time : float
+        The start of that stretch (s); the last sample's time when never up.
+    energy : float
+        ``sum_j sum_k |dq_jk u_jk|`` (J), dq over each step, u at its start.
+    torque_cost : float
+        ``sum_k dt_k |u_k|^2`` (N^2 m^2 s).
+    smoothness : float
+        ``sum_j std(diff(u_j))`` (N m), the population standard deviation.
+    velocity_cost : float
+        ``sum_k dt_k |qdot_k|^2`` (rad^2/s).
+    score : float
+        ``success * (1 - 1/5 sum_i tanh(pi c_i / n_i))`` over the five terms
+        with the normalizers n of :data:`REALAIGYM_NORMALIZERS`.
+    """
+
+    success: bool
+    swing_up_time: float
+    energy: float
+    torque_cost: float
+    smoothness: float
+    velocity_cost: float
+    score: float
+
+    def __str__(self) -> str:
+        verdict = "up" if self.success else "NOT up"
+        return (f"score {self.score:.3f} ({verdict} from {self.swing_up_time:.2f} s, energy {self.energy:.2f} J, "
+                f"torque cost {self.torque_cost:.2f}, smoothness {self.smoothness:.3f}, "
+                f"velocity cost {self.velocity_cost:.1f})")
+
+
+def realaigym_score(system: System, trajectory, frame: str = "tip", fraction: float = 0.9) -> RealAIGymScore:
+    """Score a run as the RealAIGym simulation leaderboard (v2) does.
+
+    The leaderboard logs the state at the start of each step with the torque
+    applied over it, so the run's last sample (which no torque follows) is
+    left out, as their log leaves it out. "Up" is the end-effector ``frame``
+    higher than ``fraction`` of its height at the upright configuration
+    (their 0.9 (l1 + l2)), strictly; the swing-up time is the start of the
+    final unbroken up stretch, found by scanning back from the second-to-
+    last logged sample down to the second one.
+
+    Parameters
+    ----------
+    system
+        The system that ran (its end-effector frame gives the height).
+    trajectory
+        The run, sampled at the leaderboard's step (2 ms).
+    frame
+        The end-effector frame (the bundled RealAIGym models call it ``tip``).
+    fraction
+        Share of the upright height above which the end-effector counts as up.
+
+    Returns
+    -------
+    RealAIGymScore
+
+    Raises
+    ------
+    InputError
+        The system has no such frame, or the trajectory does not fit it.
+    """
+    check_system(system)
+    if not system.model.existFrame(frame):
+        raise InputError(f"{system.source} has no frame {frame!r} to measure the end-effector's height by")
+    if trajectory.q.shape[1] != system.n or len(trajectory) < 3:
+        raise InputError(f"the trajectory ({len(trajectory)} samples of {trajectory.q.shape[1]} joints) does not "
+                         f"fit {system.source} (n = {system.n}, at least 3 samples)")
+    t, q, v, u = trajectory.t[:-1], trajectory.q[:-1], trajectory.v[:-1], trajectory.tau[:-1]
+    height = _heights(system, frame, q)
+    up = height > fraction * _heights(system, frame, system.upright_configuration()[None])[0]
+    start = len(t) - 1
+    for i in range(len(t) - 2, 0, -1):
+        if not up[i]:
+            break
+        start = i
+    swing_up_time = float(t[start])
+    success = swing_up_time < t[-1]
+    step = np.diff(t)
+    active = q[:, system.active_index]
+    costs = {"swing_up_time": swing_up_time,
+             "energy": float(np.sum(np.abs(np.diff(active, axis=0) * u[:-1]))),
+             "torque_cost": float(np.sum(step * np.sum(u[:-1] ** 2, axis=1))),
+             "smoothness": float(np.sum(np.std(np.diff(u, axis=0), axis=0))),
+             "velocity_cost": float(np.sum(step * np.sum(v[:-1] ** 2, axis=1)))}
+    penalty = sum(np.tanh(np.pi * value / REALAIGYM_NORMALIZERS[name]) for name, value in costs.items())
+    return RealAIGymScore(bool(success), **costs, score=float(success) * float(1.0 - penalty / 5.0))
+
+
+def _heights(system: System, frame: str, Q: np.ndarray) -> np.ndarray:
+    """Height of ``frame`` above the first joint's origin, per row of Q."""
+    model, data = system.model, system.data
+    frame_id = model.getFrameId(frame)
+    out = np.empty(len(Q))
+    for k, q in enumerate(Q):
+        pin.framesForwardKinematics(model, data, system.to_pinocchio(np.asarray(q, dtype=float)))
+        out[k] = data.oMf[frame_id].translation[2] - data.oMi[1].translation[2]
+    return out

@@ -5,6 +5,7 @@ from .arctan import ArctanReference
 from .base import ConstantReference, Reference, TimeReference
 from .energy_shaping import EnergyShapingReference
 from .homoclinic import HomoclinicReference
+from .plan import PlanReference
 
 __all__ = ["Reference", "ConstantReference", "TimeReference", "ArctanReference", "EnergyShapingReference",
-           "HomoclinicReference"]
+           "HomoclinicReference", "PlanReference"]

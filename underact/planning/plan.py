@@ -1,0 +1,179 @@
+"""A planned swing-up: the states and torques of a trajectory, and how the
+solver got there; saved to and loaded from ``.npz``, so a robot need not
+plan again."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .._files import atomic_write, check_size, output_path, read_limit
+from ..exceptions import InputError
+
+__all__ = ["SwingUpPlan"]
+
+_ARRAYS = ("t", "q", "v", "tau")
+
+
+@dataclass(frozen=True)
+class SwingUpPlan:
+    """A swing-up trajectory sampled at its integration step.
+
+    ``tau[k]`` (the active torques) is held over ``[t[k], t[k+1])``; the last
+    sample is the goal at rest with the torque that holds it.
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Sample times (K,) from 0 (s), every ``step``.
+    q, v : numpy.ndarray
+        Positions and velocities (K, n) (rad, rad/s; m, m/s for prismatic joints).
+    tau : numpy.ndarray
+        Active torques (K, m) (N m), ordered as ``active_joints``.
+    joint_names, active_joints : tuple of str
+        The system's joints and its active joints.
+    step : float
+        The integration (and control) step (s).
+    node_step : float
+        The spacing of the shooting nodes (s).
+    success : bool
+        Whether the solver converged.
+    status : str
+        The solver's return status.
+    cost : float
+        The objective at the solution.
+    costs : dict
+        Its terms by name (torque, torque_rate, velocity, energy).
+    iterations : int
+        Solver iterations.
+    solve_time : float
+        Wall time of the solver (s).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    tau: np.ndarray
+    joint_names: tuple[str, ...]
+    active_joints: tuple[str, ...]
+    step: float
+    node_step: float
+    success: bool
+    status: str
+    cost: float
+    costs: dict = field(default_factory=dict)
+    iterations: int = 0
+    solve_time: float = 0.0
+
+    @property
+    def duration(self) -> float:
+        """The plan's horizon (s)."""
+        return float(self.t[-1])
+
+    @property
+    def peak_torque(self) -> np.ndarray:
+        """max |tau| per active joint (N m)."""
+        return np.max(np.abs(self.tau), axis=0)
+
+    def index(self, t: float) -> int:
+        """The sample whose torque is held at time ``t`` (the last one after the plan).
+
+        Parameters
+        ----------
+        t
+            Time from the plan's start (s).
+
+        Returns
+        -------
+        int
+            ``floor(t / step)``, clipped to the plan.
+        """
+        return int(min(max(np.floor(t / self.step + 1e-9), 0), len(self.t) - 1))
+
+    def __repr__(self) -> str:
+        verdict = "solved" if self.success else f"NOT solved ({self.status})"
+        return (f"SwingUpPlan({self.duration:g} s in {len(self.t)} steps of {self.step:g} s, {verdict}, "
+                f"peak |tau| = {np.round(self.peak_torque, 3).tolist()}, {self.iterations} iterations, "
+                f"{self.solve_time:.2f} s)")
+
+    def save(self, path: str | Path) -> Path:
+        """Write the plan to ``.npz`` (atomically).
+
+        Parameters
+        ----------
+        path
+            The file.
+
+        Returns
+        -------
+        pathlib.Path
+            ``path``.
+        """
+        path = output_path(path, (".npz",))
+        meta = {"joint_names": list(self.joint_names), "active_joints": list(self.active_joints), "step": self.step,
+                "node_step": self.node_step, "success": self.success, "status": self.status, "cost": self.cost,
+                "costs": self.costs, "iterations": self.iterations, "solve_time": self.solve_time}
+        try:
+            with atomic_write(path, binary=True) as handle:
+                np.savez(handle, **{name: getattr(self, name) for name in _ARRAYS}, meta=np.array(json.dumps(meta)))
+        except OSError as err:
+            raise InputError(f"cannot write the plan to {path}: {err.strerror or err}") from None
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> SwingUpPlan:
+        """Read a plan written by :meth:`save`.
+
+        Parameters
+        ----------
+        path
+            The ``.npz`` file.
+
+        Returns
+        -------
+        SwingUpPlan
+
+        Raises
+        ------
+        InputError
+            A missing, oversized or foreign file.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(f"plan file not found: {path}")
+        check_size(path)
+        try:
+            with zipfile.ZipFile(path) as archive:
+                if sum(info.file_size for info in archive.infolist()) > read_limit():
+                    raise InputError(f"{path} unpacks past the limit on files underact reads")
+            with np.load(path, allow_pickle=False) as data:
+                arrays = {name: np.asarray(data[name], dtype=float) for name in _ARRAYS}
+                meta = json.loads(str(data["meta"]))
+            plan = cls(**arrays, joint_names=tuple(meta["joint_names"]), active_joints=tuple(meta["active_joints"]),
+                       step=float(meta["step"]), node_step=float(meta["node_step"]), success=bool(meta["success"]),
+                       status=str(meta["status"]), cost=float(meta["cost"]), costs=dict(meta["costs"]),
+                       iterations=int(meta["iterations"]), solve_time=float(meta["solve_time"]))
+        except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile) as err:
+            raise InputError(f"{path}: not a plan written by SwingUpPlan.save ({err})") from None
+        plan.check()
+        return plan
+
+    def check(self) -> None:
+        """Refuse arrays that do not describe one plan (shapes, finiteness, times).
+
+        Raises
+        ------
+        InputError
+            Naming the inconsistent array.
+        """
+        K, n, m = len(self.t), len(self.joint_names), len(self.active_joints)
+        for name, shape in (("t", (K,)), ("q", (K, n)), ("v", (K, n)), ("tau", (K, m))):
+            value = getattr(self, name)
+            if value.shape != shape or not np.all(np.isfinite(value)):
+                raise InputError(f"plan {name} has shape {value.shape}, expected {shape} of finite numbers")
+        if K < 2 or not np.allclose(np.diff(self.t), self.step, rtol=0, atol=1e-9):
+            raise InputError(f"plan times must run every step = {self.step:g} s")
