@@ -16,10 +16,12 @@ from importlib.metadata import version
 
 from .control import (
     LQR,
+    TVLQR,
     ArctanReference,
     CollocatedPFL,
     ConstantReference,
     Controller,
+    EnergyPFL,
     EnergyShapingReference,
     HomoclinicReference,
     NonCollocatedPFL,
@@ -27,7 +29,6 @@ from .control import (
     Reference,
     Supervisor,
     TimeReference,
-    TVLQR,
     swing_up,
 )
 from .exceptions import (
@@ -66,6 +67,7 @@ __all__ = [
     "Controller",
     "CollocatedPFL",
     "NonCollocatedPFL",
+    "EnergyPFL",
     "LQR",
     "Supervisor",
     "Reference",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from ._jit import inlined, kernel
 
-__all__ = ["saturate_in_place"]
+__all__ = ["saturate_in_place", "scale_into_box"]
 
 
 @inlined
@@ -32,3 +32,30 @@ def saturate_in_place(tau, limit, peak) -> bool:
     """Clip the float array ``tau`` (m,) to ``[-limit, limit]`` in place and
     raise ``peak`` (m,) to the largest demand seen; whether any entry was clipped."""
     return _saturate(tau, limit, peak)
+
+
+@kernel
+def _scale(tau, limit, peak):
+    """Scale ``tau`` along its own direction until every entry is within
+    ``[-limit, limit]``, raising ``peak`` to the largest demand seen."""
+    scale = 1.0
+    for i in range(tau.size):
+        magnitude = abs(tau[i])
+        if magnitude > peak[i]:
+            peak[i] = magnitude
+        if magnitude * scale > limit[i]:
+            scale = limit[i] / magnitude
+    if scale < 1.0:
+        for i in range(tau.size):
+            tau[i] *= scale
+        return True
+    return False
+
+
+def scale_into_box(tau, limit, peak) -> bool:
+    """Scale the float array ``tau`` (m,) along its own direction into
+    ``[-limit, limit]`` in place (for one joint, a clip) and raise ``peak``;
+    whether it scaled. Unlike a clip per joint, the direction of the torque,
+    hence the sign of the power delivered to each joint, is kept."""
+    return _scale(tau, limit, peak)
+

@@ -4,6 +4,7 @@ outer loops; and the swing-up recipe that assembles them."""
 
 from .base import Controller
 from .collocated import CollocatedPFL
+from .energy_pfl import EnergyPFL
 from .lqr import LQR
 from .noncollocated import NonCollocatedPFL
 from .references import (
@@ -23,6 +24,7 @@ __all__ = [
     "Controller",
     "CollocatedPFL",
     "NonCollocatedPFL",
+    "EnergyPFL",
     "LQR",
     "Supervisor",
     "Reference",

@@ -6,10 +6,14 @@ import numpy as np
 
 from .._checks import nonnegative_number, positive_number
 from ..exceptions import InputError
+from ..model.scales import natural_frequency
 from .base import Controller
 from .lqr import LQR
 
-__all__ = ["Supervisor"]
+__all__ = ["Supervisor", "HANDOVERS"]
+
+#: How balance takes over: at once, or carrying the last torque over (see :class:`Supervisor`).
+HANDOVERS = ("switch", "carry")
 
 
 class Supervisor(Controller):
@@ -22,6 +26,15 @@ class Supervisor(Controller):
 
     ``mode`` is ``"swing-up"`` or ``"balance"``; ``switch_times`` lists
     the times of every switch since the last ``reset()``.
+
+    Hand-over (``handover``): ``"switch"`` applies the new law at once (the
+    torque jumps by the difference of the two laws' demands). ``"carry"``
+    carries the last applied torque over: at a switch at ``t_s`` the
+    difference ``delta = tau(t_s^-) - law(t_s)`` is added to the new law and
+    decays as ``delta exp(-(t - t_s) / decay)``, so the applied torque is
+    continuous and changes per control step by at most ``|delta| dt /
+    decay`` beyond the new law's own change (the sum saturated to the new
+    law's limit). Both directions are carried.
 
     Parameters
     ----------
@@ -42,6 +55,11 @@ class Supervisor(Controller):
     earliest
         Time (s) before which balance never takes over: a tracker of a
         planned swing-up hands over when the plan ends (default 0).
+    handover
+        ``"switch"`` or ``"carry"`` (see above).
+    decay
+        Time constant (s) of the carried torque (default ``0.5 / w0``,
+        :func:`~underact.model.scales.natural_frequency`).
 
     Raises
     ------
@@ -52,7 +70,8 @@ class Supervisor(Controller):
     """
 
     def __init__(self, swing_up: Controller, balance: LQR, threshold: float,
-                 exit_threshold: float | None = None, earliest: float = 0.0) -> None:
+                 exit_threshold: float | None = None, earliest: float = 0.0, handover: str = "switch",
+                 decay: float | None = None) -> None:
         if not isinstance(swing_up, Controller):
             raise InputError(f"swing_up must be an underact Controller (e.g. CollocatedPFL), got {swing_up!r}")
         if not isinstance(balance, LQR):
@@ -69,6 +88,15 @@ class Supervisor(Controller):
                                else positive_number(exit_threshold, "exit_threshold"))
         if self.exit_threshold < self.threshold:
             raise InputError(f"exit_threshold {self.exit_threshold} is below threshold {self.threshold}")
+        if handover not in HANDOVERS:
+            raise InputError(f"handover must be one of {HANDOVERS}, got {handover!r}")
+        self.handover = handover
+        self.decay = positive_number(0.5 / natural_frequency(swing_up.system) if decay is None else decay, "decay")
+        m = swing_up.system.n_active
+        self._last = np.zeros(m)  # the torque applied at the last call
+        self._offset = np.zeros(m)  # delta of the last switch
+        self._switched_at = 0.0
+        self._batch_carry: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.mode = "swing-up"
         self.switch_times: list[float] = []
 
@@ -125,11 +153,22 @@ class Supervisor(Controller):
 
     def compute(self, t, q, v):
         balancing = self.mode == "balance"
-        if t >= self.earliest and self.next_balancing(self.balance.value(q, v), balancing) != balancing:
+        switched = t >= self.earliest and self.next_balancing(self.balance.value(q, v), balancing) != balancing
+        if switched:
             self.mode = "swing-up" if balancing else "balance"
             self.switch_times.append(float(t))
         active = self.balance if self.mode == "balance" else self.swing_up
-        return active._control(t, q, v)  # (q, v) checked once, by this call
+        tau = active._control(t, q, v)  # (q, v) checked once, by this call
+        if self.handover == "carry":
+            if switched and t > 0:
+                self._offset[:] = self._last - tau
+                self._switched_at = float(t)
+            if self._offset.any():
+                tau = tau + self._offset * np.exp(-(t - self._switched_at) / self.decay)
+                if active.torque_limit is not None:
+                    np.clip(tau, -active.torque_limit, active.torque_limit, out=tau)
+            self._last[:] = tau
+        return tau
 
     # each wrapped controller saturates with its own limit: the call is the law
     _control = compute
@@ -160,11 +199,30 @@ class Supervisor(Controller):
         InputError
             The swing-up controller has no batched law.
         """
+        before = balancing.copy()
         if t >= self.earliest:
             balancing[:] = self.next_balancing(self.balance.value(Q, V), balancing)
         swing = self.swing_up.batch_torques(t, Q, V, dynamics, balancing)
         balance = self.balance.batch_torques(t, Q, V, dynamics, balancing)
-        return np.where(balancing[:, None], balance, swing)
+        tau = np.where(balancing[:, None], balance, swing)
+        if self.handover == "carry":
+            tau = self._carried(t, tau, balancing, before)
+        return tau
+
+    def _carried(self, t: float, tau: np.ndarray, balancing: np.ndarray, before: np.ndarray) -> np.ndarray:
+        """The batched torques with each state's carried offset (see the class docstring)."""
+        if self._batch_carry is None or self._batch_carry[0].shape != tau.shape:
+            self._batch_carry = (np.zeros_like(tau), np.zeros_like(tau), np.zeros(len(tau)))
+        last, offset, switched_at = self._batch_carry
+        switched = (balancing != before) & (t > 0)
+        offset[switched] = last[switched] - tau[switched]
+        switched_at[switched] = t
+        tau = tau + offset * np.exp(-(t - switched_at) / self.decay)[:, None]
+        limits = [np.inf if law.torque_limit is None else law.torque_limit for law in (self.balance, self.swing_up)]
+        limit = np.where(balancing[:, None], limits[0], limits[1])
+        tau = np.clip(tau, -limit, limit)
+        last[:] = tau
+        return tau
 
     def reset(self) -> None:
         super().reset()
@@ -172,7 +230,11 @@ class Supervisor(Controller):
         self.balance.reset()
         self.mode = "swing-up"
         self.switch_times = []
+        self._last[:] = 0.0
+        self._offset[:] = 0.0
+        self._switched_at = 0.0
+        self._batch_carry = None
 
     def __repr__(self) -> str:
         return (f"Supervisor(swing_up={self.swing_up!r}, balance={self.balance!r}, "
-                f"threshold={self.threshold:g}, exit_threshold={self.exit_threshold:g})")
+                f"threshold={self.threshold:g}, exit_threshold={self.exit_threshold:g}, handover={self.handover!r})")

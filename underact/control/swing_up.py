@@ -12,6 +12,7 @@ from ..model.system import System, check_system
 from ..planning import SwingUpPlan, plan_swing_up
 from .base import Controller, as_torque_limit
 from .collocated import CollocatedPFL
+from .energy_pfl import EnergyPFL, coast_dissipation, coast_torque
 from .lqr import LQR
 from .noncollocated import NonCollocatedPFL
 from .references import EnergyShapingReference, HomoclinicReference, PlanReference
@@ -20,7 +21,7 @@ from .tvlqr import TVLQR
 
 __all__ = ["swing_up", "METHODS"]
 
-METHODS = ("collocated", "noncollocated", "optimized")
+METHODS = ("collocated", "noncollocated", "energy", "optimized")
 #: How the optimized method follows its plan: time-varying LQR on the full
 #: state, or collocated PFL (11) with the tracking outer loop (15) on the
 #: plan's active joints.
@@ -57,6 +58,34 @@ NONCOLLOCATED_BANDWIDTH, NONCOLLOCATED_DAMPING = 1.0, 0.7
 #: plan's own motion (about w0), damping as the collocated swing-up's.
 TRACKING_BANDWIDTH = 6.0
 
+#: Energy method (EnergyPFL: collocated PFL (11) with the passivity outer loop of
+#: Xin & Kaneda / Fantoni, Lozano & Spong), in w0 units: rho (margin of the
+#: energy gain, kmax = rho / max M22bar), spring (w0^2), damping, pump (w0),
+#: kick (w0^2), band (fraction of E_goal - E_rest), alpha (rad) and
+#: energy_gain of the stroke reference (53), reach (rad) of the LQR entry.
+#: Two sets, by where the passive joint sits: at the base (Acrobot-like: the
+#: elbow must swing the whole chain; it pumps with a negative damping early
+#: on, and strokes near the goal energy) or above it (Pendubot-like: the
+#: actuated base lifts the chain; near-linear feedback, no pump, no stroke).
+#: Tuned by Nelder-Mead on the mean RealAIGym v2 score (design C.1, 6 N m)
+#: over exact rest and five starts 0.01-0.05 rad off, the first set also
+#: required to balance the paper's Acrobot (20 N m), the small Acrobot
+#: (6 N m) and the gymnast (300 N m).
+ENERGY_GAINS = {
+    "passive-base": dict(rho=0.396, spring=1.404, damping=0.622, pump=1.913, kick=1.432, band=0.873,
+                         alpha=0.388, energy_gain=36.5, margin=0.0, reach=1.296),
+    "active-base": dict(rho=0.831, spring=0.196, damping=0.554, pump=0.0, kick=0.209, band=12.9,
+                        alpha=0.0, energy_gain=13.8, margin=0.0, reach=1.474),
+}
+#: The energy method ends coasting up the goal's homoclinic orbit; it refuses a
+#: system whose passive joints' damping would take more than this fraction of
+#: the rise's energy on that coast (the actuator cannot put it back there: the
+#: active joints are held). A heuristic bound: above it the coast falls back.
+MAX_COAST_DISSIPATION = 0.5
+#: The carried torque of the hand-over decays with this time constant, in 1/w0
+#: (93 ms on the RealAIGym robots): short beside a swing, long beside a step.
+HANDOVER_DECAY = 0.5
+
 #: Torque weight of the balance LQR, in units of 1 / (M g L)^2 (LQR's own
 #: default is 1): ten times dearer torque cuts the gains 2.6x (K = -319 for
 #: -827 N m/rad on the paper's Acrobot), and the states LQR recovers from
@@ -82,6 +111,7 @@ def swing_up(
     goal=None,
     plan=None,
     tracking: str = "tvlqr",
+    handover: str = "carry",
     **gains,
 ) -> Controller:
     """A swing-up controller that hands over to LQR balance at ``goal``.
@@ -99,6 +129,11 @@ def swing_up(
     every joint, the passive ones included) or by collocated PFL (11) with
     the tracking outer loop (15) on the plan's active joints
     (``tracking="pfl"``), handing over to a discrete LQR at the plan's end.
+    ``energy``: :class:`EnergyPFL`, collocated PFL (11) whose outer loop
+    makes ``Phi(E - E_goal) + 1/2 |q2dot|^2 + kp sum(1 - cos(q2 - q2*))``
+    decay (Xin & Kaneda 2007; Fantoni, Lozano & Spong 2000): the passive
+    joints coast up the goal's homoclinic orbit with the active ones at the
+    goal (docs/swing_up.md).
 
     Gains are expressed in the system's natural frequency ``w0 = sqrt(g/L)``
     and torque scale ``M g L``, so the defaults fit a 20 cm robot and a 1 m
@@ -125,6 +160,10 @@ def swing_up(
         (default: plan now, from hanging rest).
     tracking
         For ``optimized``: ``"tvlqr"`` or ``"pfl"``.
+    handover
+        How balance takes over from a Supervisor's swing-up: ``"carry"``
+        (default: the last swing-up torque decays into the balance law, so
+        the torque is continuous) or ``"switch"`` (a hard switch).
     **gains
         Overrides of the defaults (see above).
 
@@ -155,7 +194,10 @@ def swing_up(
     limit = as_torque_limit(torque_limit, system)
     if method == "optimized":
         return _optimized(system, goal, limit, plan, tracking, gains)
-    known = {"alpha", "kp", "kd", "energy_gain", "nudge", "threshold", "exit_threshold", "Q", "R"}
+    if method == "energy":
+        known = {*ENERGY_GAINS["passive-base"], "kick_direction", "threshold", "exit_threshold", "Q", "R", "decay"}
+    else:
+        known = {"alpha", "kp", "kd", "energy_gain", "nudge", "threshold", "exit_threshold", "Q", "R", "decay"}
     unknown = set(gains) - known
     if unknown:
         raise InputError(f"unknown swing-up gains {sorted(unknown)}; known: {sorted(known)}")
@@ -172,11 +214,15 @@ def swing_up(
     w0 = natural_frequency(system)
     if method == "collocated":
         swing = _collocated(system, balance.goal, w0, limit, gains)
-    else:
+    elif method == "noncollocated":
         swing = _noncollocated(system, balance.goal, w0, limit, gains)
-    threshold = gains.get("threshold", _default_threshold(balance, REACH))
+    else:
+        swing = _energy(system, balance.goal, limit, gains)
+    reach = _energy_defaults(system)["reach"] if method == "energy" else REACH
+    threshold = gains.get("threshold", _default_threshold(balance, reach))
     exit_threshold = gains.get("exit_threshold", EXIT_RATIO * threshold)
-    return Supervisor(swing, balance, threshold=threshold, exit_threshold=exit_threshold)
+    return Supervisor(swing, balance, threshold=threshold, exit_threshold=exit_threshold, handover=handover,
+                      decay=gains.get("decay", HANDOVER_DECAY / w0))
 
 
 def _optimized(system: System, goal, limit, plan, tracking: str, gains: dict) -> Controller:
@@ -221,6 +267,61 @@ def _noncollocated(system, goal, w0, limit, gains) -> NonCollocatedPFL:
     kd = gains.get("kd", 2 * NONCOLLOCATED_DAMPING * bandwidth)
     return NonCollocatedPFL(system, reference, kp=kp, kd=kd, outer_loop="realizable",
                             torque_limit=limit)
+
+
+def passive_at_base(system: System) -> bool:
+    """Whether every passive joint hangs from the world (Acrobot-like).
+
+    Parameters
+    ----------
+    system
+        The system.
+
+    Returns
+    -------
+    bool
+    """
+    model = system.model
+    return all(model.parents[model.getJointId(name)] == 0 for name in system.passive_joints)
+
+
+def _energy_defaults(system: System) -> dict:
+    return ENERGY_GAINS["passive-base" if passive_at_base(system) else "active-base"]
+
+
+def _energy(system: System, goal, limit, gains) -> EnergyPFL:
+    """The energy method's swing-up, refused when its end state is out of reach."""
+    settings = {key: gains.get(key, value) for key, value in _energy_defaults(system).items()}
+    if system.n_passive == 1:
+        _check_coast(system, goal, limit)
+    reference = None
+    if settings["alpha"] > 0:
+        reference = EnergyShapingReference(system, alpha=settings["alpha"], goal=goal,
+                                           gain=settings["energy_gain"], nudge=0.0)
+    return EnergyPFL(system, goal=goal, reference=reference, rho=settings["rho"], kp=settings["spring"],
+                     kv=settings["damping"], pump=settings["pump"], kick=settings["kick"], margin=settings["margin"],
+                     band=settings["band"], kick_direction=gains.get("kick_direction", 1.0), torque_limit=limit)
+
+
+def _check_coast(system: System, goal: np.ndarray, limit) -> None:
+    """Refuse, before any simulation, a limit that cannot hold the final
+    coast, and passive damping that eats the coast's rise."""
+    if limit is not None:
+        needed = coast_torque(system, goal)
+        if np.any(needed > limit):
+            raise TorqueLimitError(
+                f"{system.source}: the energy method ends on the goal's homoclinic orbit with the active joints "
+                f"held at the goal, which takes |tau| up to {np.round(needed, 3).tolist()} N m, above the limit "
+                f"{limit.tolist()}; it needs at least that much")
+    if np.any(system.damping[system.passive_index] > 0):
+        lost = coast_dissipation(system, goal)
+        rise = system.potential_energy(goal) - system.potential_energy(system.hanging_configuration())
+        if lost > MAX_COAST_DISSIPATION * rise:
+            raise InputError(
+                f"{system.source}: the energy method ends coasting up the goal's homoclinic orbit with the active "
+                f"joints held, but the passive joints' damping {system.damping[system.passive_index].tolist()} "
+                f"N m s/rad takes {lost:.3g} J of the {rise:.3g} J rise there ({100 * lost / rise:.0f} %, more than "
+                f"{100 * MAX_COAST_DISSIPATION:.0f} %); it would need a law that keeps pumping during the rise")
 
 
 def _require_passive_base(system: System) -> None:

@@ -43,7 +43,7 @@ __all__ = ["PlanWeights", "plan_swing_up"]
 #: the warm start from a shorter one avoids.
 HORIZONS = (1.45, 1.75, 2.1, 2.5, 3.0, 3.6, 4.3, 5.2, 6.2)
 #: IPOPT iterations: from the plain guess, and warm-started.
-COLD_ITERATIONS, WARM_ITERATIONS = 300, 100
+COLD_ITERATIONS, WARM_ITERATIONS = 150, 100
 
 
 @dataclass(frozen=True)
@@ -302,16 +302,13 @@ class _Problem:
         """The first of :data:`HORIZONS` (periods) that solves, or the next
         one warm-started from it when that costs less."""
         status = ""
-        for index, factor in enumerate(HORIZONS):
-            plan = self.solve(factor * period, None)
+        for shorter, longer in zip(HORIZONS, (*HORIZONS[1:], None)):
+            plan = self.solve(shorter * period, None)
             if plan.success:
-                break
+                if longer is None:
+                    return plan
+                other = self.solve(longer * period, plan)
+                return other if other.success and other.cost < plan.cost else plan
             status = plan.status
-        else:
-            raise TorqueLimitError(f"{self.system.source}: no swing-up within |tau| <= {self.limit.tolist()} N m "
-                                   f"in up to {HORIZONS[-1] * period:.3g} s (IPOPT: {status})")
-        if index + 1 < len(HORIZONS):
-            longer = self.solve(HORIZONS[index + 1] * period, plan)
-            if longer.success and longer.cost < plan.cost:
-                return longer
-        return plan
+        raise TorqueLimitError(f"{self.system.source}: no swing-up within |tau| <= {self.limit.tolist()} N m "
+                               f"in up to {HORIZONS[-1] * period:.3g} s (IPOPT: {status})")
