@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -9,3 +10,27 @@ URDF = ROOT / "urdf"
 
 #: Table 1 of the paper.
 TABLE1 = dict(m1=1.0, m2=1.0, l1=1.0, l2=1.0, lc1=0.5, lc2=0.5, I1=0.2, I2=1.0, g=9.8)
+
+#: The small Acrobot: two uniform rods of 0.5 kg, 0.2 m and 0.3 m long.
+SMALL = dict(lengths=(0.2, 0.3), masses=(0.5, 0.5))
+
+
+def small_acrobot_urdf(path, lengths=SMALL["lengths"], masses=SMALL["masses"]):
+    """urdf/acrobot.urdf with rod links of the given lengths and masses:
+    COM at mid-link, inertia m l^2 / 12 about it, elbow at the end of link 1."""
+    tree = ET.parse(URDF / "acrobot.urdf")
+    robot = tree.getroot()
+    links = {link.get("name"): link for link in robot.findall("link")}
+    for name, length, mass in zip(("link1", "link2"), lengths, masses):
+        inertial = links[name].find("inertial")
+        inertial.find("origin").set("xyz", f"{length / 2} 0 0")
+        inertial.find("mass").set("value", str(mass))
+        rod = mass * length**2 / 12
+        inertial.find("inertia").attrib.update(ixx="1e-6", iyy=str(rod), izz=str(rod))
+        visual = links[name].find("visual")
+        visual.find("origin").set("xyz", f"{length / 2} 0 0")
+        visual.find("geometry/cylinder").attrib.update(radius="0.01", length=str(length))
+    elbow = next(joint for joint in robot.findall("joint") if joint.get("name") == "elbow")
+    elbow.find("origin").set("xyz", f"{lengths[0]} 0 0")
+    tree.write(path)
+    return path

@@ -40,3 +40,15 @@ def test_breakdown_quick_mode_prints_every_piece():
     for title in titles:
         section = next(s for s in sections if title in s)
         assert "the rest" in section and ("pin.aba" in section or "pin.crba" in section), section
+
+
+def test_the_realaigym_benchmark_quick_mode_writes_every_entry(tmp_path):
+    out = tmp_path / "rg.json"
+    done = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "realaigym.py"), "--quick", "--json", str(out),
+                           "--figures", str(tmp_path / "figures")], capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr
+    entries = json.loads(out.read_text())
+    assert {(e["robot"], e["method"]) for e in entries} >= {("acrobot", "optimized (TVLQR)"),
+                                                           ("pendubot", "energy (collocated)")}
+    assert "History SAC (published)" in done.stdout and "refused" in done.stdout  # the pendubot's noncollocated
+    assert len(list((tmp_path / "figures").glob("*.png"))) == sum(not e["note"] for e in entries)

@@ -8,43 +8,18 @@ scales, so the small Acrobot below uses them untouched.
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
-
 import numpy as np
 import pytest
 
 import underact as ua
-from support import URDF
+from support import small_acrobot_urdf
 from underact.control import ConstantReference
 
-#: The small Acrobot: two uniform rods of 0.5 kg, 0.2 m and 0.3 m long.
-SMALL = dict(lengths=(0.2, 0.3), masses=(0.5, 0.5))
 SMALL_TORQUE_LIMIT = 6.0  # N m
 
 #: Simulated seconds per run: the collocated swing-ups hand over to balance
 #: within ~11 s, the non-collocated one within ~2 s (then 3 s must be held).
 DURATION = {"collocated": 18.0, "noncollocated": 10.0}
-
-
-def small_acrobot_urdf(path, lengths=SMALL["lengths"], masses=SMALL["masses"]):
-    """urdf/acrobot.urdf with rod links of the given lengths and masses:
-    COM at mid-link, inertia m l^2 / 12 about it, elbow at the end of link 1."""
-    tree = ET.parse(URDF / "acrobot.urdf")
-    robot = tree.getroot()
-    links = {link.get("name"): link for link in robot.findall("link")}
-    for name, length, mass in zip(("link1", "link2"), lengths, masses):
-        inertial = links[name].find("inertial")
-        inertial.find("origin").set("xyz", f"{length / 2} 0 0")
-        inertial.find("mass").set("value", str(mass))
-        rod = mass * length**2 / 12
-        inertial.find("inertia").attrib.update(ixx="1e-6", iyy=str(rod), izz=str(rod))
-        visual = links[name].find("visual")
-        visual.find("origin").set("xyz", f"{length / 2} 0 0")
-        visual.find("geometry/cylinder").attrib.update(radius="0.01", length=str(length))
-    elbow = next(joint for joint in robot.findall("joint") if joint.get("name") == "elbow")
-    elbow.find("origin").set("xyz", f"{lengths[0]} 0 0")
-    tree.write(path)
-    return path
 
 
 @pytest.fixture(scope="module")

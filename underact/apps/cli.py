@@ -19,9 +19,11 @@ import numpy as np
 
 from .._checks import positive_number
 from .._files import output_path, safe_name
-from ..exceptions import UnderactError
+from ..exceptions import InputError, UnderactError
 
 __all__ = ["main", "build_parser"]
+
+SWING_UP_METHODS = ("collocated", "noncollocated", "energy", "optimized")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -38,8 +40,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     swing = sub.add_parser("swingup", help="simulate a swing-up from hanging rest and balance")
     _add_model_arguments(swing)
-    swing.add_argument("--method", choices=("collocated", "noncollocated"), default="collocated",
-                       help="partial feedback linearization used for the swing-up (default: collocated)")
+    swing.add_argument("--method", choices=SWING_UP_METHODS, default="collocated",
+                       help="swing-up: collocated or non-collocated PFL, the energy law (collocated PFL with a "
+                       "passivity outer loop), or a plan optimized and tracked by TVLQR (default: collocated)")
+    swing.add_argument("--plan", metavar="PATH", help="for --method optimized: a plan saved by --save-plan "
+                       "(default: plan now)")
+    swing.add_argument("--save-plan", metavar="PATH", help="for --method optimized: save the plan (.npz)")
     swing.add_argument("--duration", type=float, default=20.0, help="simulated seconds (default: 20)")
     swing.add_argument("--dt", type=float, default=1e-3, help="integration step in s (default: 0.001)")
     swing.add_argument("--torque-limit", type=float, default=None, metavar="TAU",
@@ -87,6 +93,16 @@ def build_parser() -> argparse.ArgumentParser:
     tuner.add_argument("--out", metavar="PATH", default="gains.json", help="tuned gains (default: gains.json); "
                        "PATH.jsonl journals the evaluations")
     tuner.set_defaults(run=run_tune)
+
+    gym = sub.add_parser("realaigym", help="the RealAIGym simulation leaderboard (v2): every method on the C.1 "
+                         "acrobot and pendubot, beside the published entries")
+    gym.add_argument("--robot", choices=("acrobot", "pendubot", "both"), default="both",
+                     help="which robot (default: both)")
+    gym.add_argument("--methods", nargs="+", metavar="METHOD", help="only these entries (default: all)")
+    gym.add_argument("--quick", action="store_true", help="2 s runs instead of 10 (a smoke test: nothing swings up)")
+    gym.add_argument("--json", metavar="PATH", help="also write the entries as JSON")
+    gym.add_argument("--figures", metavar="DIR", help="write each run's time-history figure into DIR")
+    gym.set_defaults(run=run_realaigym)
     return parser
 
 
@@ -138,7 +154,14 @@ def run_swingup(args) -> int:
         from ..viz.playback import check_visuals
 
         check_visuals(system)  # a missing mesh is said now, not after the run
-    controller = swing_up(system, method=args.method, torque_limit=args.torque_limit, **_gains(args))
+    if args.method != "optimized" and (args.plan or args.save_plan):
+        raise InputError("--plan and --save-plan go with --method optimized")
+    if args.save_plan:
+        output_path(args.save_plan, (".npz",))
+    extra = {"plan": args.plan} if args.plan else {}
+    controller = swing_up(system, method=args.method, torque_limit=args.torque_limit, **extra, **_gains(args))
+    if args.save_plan:
+        print(f"plan:            {controller.plan.save(args.save_plan)}")
     q0 = system.hanging_configuration() + args.offset
     trajectory = simulate(system, controller, q0, np.zeros(system.n), duration=args.duration,
                           dt=args.dt, progress=sys.stderr.isatty())
@@ -188,6 +211,22 @@ def _check_outputs(args) -> None:
         output_path(args.json, (".json",))
 
 
+def run_realaigym(args) -> int:
+    from .._files import write_json
+    from .realaigym import METHODS, as_json, format_leaderboard, run_leaderboard
+
+    _check_outputs(args)
+    unknown = set(args.methods or ()) - set(METHODS)
+    if unknown:
+        raise InputError(f"unknown entries {sorted(unknown)}; known: {', '.join(METHODS)}")
+    robots = ("acrobot", "pendubot") if args.robot == "both" else (args.robot,)
+    entries = run_leaderboard(robots, args.methods, duration=2.0 if args.quick else 10.0, figures=args.figures)
+    print(format_leaderboard(entries))
+    if args.json:
+        print(f"json: {write_json(args.json, as_json(entries))}")
+    return 0
+
+
 def run_bench(args) -> int:
     from .benchmark import format_table, run_benchmarks, write_json
 
@@ -228,7 +267,7 @@ def run_paper(args) -> int:
 def _add_scale_out_arguments(parser: argparse.ArgumentParser) -> None:
     """Model, controller and executor arguments of the robustness and tune commands."""
     _add_model_arguments(parser)
-    parser.add_argument("--method", choices=("collocated", "noncollocated"), default="collocated",
+    parser.add_argument("--method", choices=("collocated", "noncollocated", "energy"), default="collocated",
                         help="swing-up method (default: collocated)")
     parser.add_argument("--torque-limit", type=float, default=None, metavar="TAU",
                         help="saturate every active joint at TAU N m (default: none)")

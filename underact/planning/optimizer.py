@@ -150,7 +150,7 @@ def _limit(system: System, torque_limit) -> np.ndarray:
     if torque_limit is None:
         effort = np.array([system.model.effortLimit[system.model.idx_vs[system.model.getJointId(name)]]
                            for name in system.active_joints])
-        if not np.all(effort > 0):
+        if not np.all(np.isfinite(effort) & (effort > 0)):
             raise InputError(f"{system.source}: give torque_limit= (the URDF's effort limits of the active joints "
                              f"{list(system.active_joints)} are {effort.tolist()})")
         return effort

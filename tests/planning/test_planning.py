@@ -1,0 +1,122 @@
+"""Trajectory optimization of swing-ups: the planner's dynamics are the
+URDF's, its plans are dynamically feasible under underact's own dynamics,
+within the limit, passive joints unactuated, and end upright at rest."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import underact as ua
+from support import URDF
+from underact.model.chains import planar_chain
+from underact.planning.symbolic import symbolic_dynamics
+
+LIMIT = 6.0
+
+
+@pytest.fixture(scope="module")
+def realaigym_acrobot():
+    return ua.load(ua.models.path("realaigym_acrobot"))
+
+
+@pytest.fixture(scope="module")
+def plan(realaigym_acrobot):
+    return ua.plan_swing_up(realaigym_acrobot, torque_limit=LIMIT)
+
+
+def systems():
+    yield ua.load(URDF / "acrobot.urdf", gravity=9.8)
+    yield ua.load(URDF / "pendubot.urdf", gravity=9.8)
+    yield ua.load(URDF / "gymnast.urdf")
+    yield ua.load(ua.models.path("realaigym_pendubot"))
+    chain = planar_chain([1.0, 0.7, 0.5, 0.9], [0.5, 0.4, 0.3, 0.6], com=[0.2, 0.25, 0.1, 0.3], passive=[0, 2],
+                         damping=[0.1, 0.0, 0.05, 0.2])
+    yield chain
+
+
+@pytest.mark.parametrize("system", list(systems()), ids=lambda s: s.source.split("/")[-1])
+def test_the_planners_dynamics_are_pinocchios(system, rng):
+    dynamics = symbolic_dynamics(system)
+    for _ in range(5):
+        q, v, tau = rng.uniform(-3, 3, (3, system.n))
+        terms = system.dynamics(q, v)
+        np.testing.assert_allclose(np.array(dynamics.mass_matrix(q)), terms.M, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(np.array(dynamics.bias(q, v)).ravel(), terms.h + terms.phi, rtol=0, atol=1e-10)
+        reference = pin.aba(system.model, system.data, system.to_pinocchio(q), v, tau - system.damping * v)
+        np.testing.assert_allclose(np.array(dynamics.forward(q, v, tau)).ravel(), reference, rtol=0, atol=1e-10)
+
+
+def rk4(system, q, v, tau, h):
+    x = np.r_[q, v]
+    n = system.n
+
+    def f(z):
+        return np.r_[z[n:], system.forward_dynamics(z[:n], z[n:], tau)]
+
+    k1 = f(x)
+    k2 = f(x + h / 2 * k1)
+    k3 = f(x + h / 2 * k2)
+    k4 = f(x + h * k3)
+    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def test_a_plan_is_feasible_within_its_limit_and_ends_upright_at_rest(realaigym_acrobot, plan):
+    system = realaigym_acrobot
+    assert plan.success and plan.tau.shape == (len(plan.t), system.n_active)  # no passive torque to set
+    gaps = [np.max(np.abs(rk4(system, plan.q[k], plan.v[k], plan.tau[k], plan.step) - np.r_[plan.q[k + 1],
+                                                                                             plan.v[k + 1]]))
+            for k in range(len(plan.t) - 1)]
+    assert max(gaps) < 1e-8  # each step of the plan is an RK4 step of System.forward_dynamics
+    assert np.max(np.abs(plan.tau)) <= LIMIT + 1e-9
+    np.testing.assert_allclose(system.wrap(plan.q[-1] - system.upright_configuration()), 0.0, atol=1e-8)
+    np.testing.assert_allclose(plan.v[-1], 0.0, atol=1e-8)
+    np.testing.assert_allclose(plan.tau[-1], system.dynamics(plan.q[-1], np.zeros(2)).phi2, atol=1e-8)
+    np.testing.assert_allclose(plan.q[0], system.hanging_configuration(), atol=1e-12)
+
+
+def test_an_open_loop_replay_drifts_off_the_unstable_upright(realaigym_acrobot, plan):
+    """Reported, not asserted beyond 'it drifts': the upright is unstable."""
+    system = realaigym_acrobot
+    x = np.r_[plan.q[0], plan.v[0]]
+    for k in range(len(plan.t) - 1):
+        x = rk4(system, x[:2], x[2:], plan.tau[k], plan.step)
+    end = np.max(np.abs(x - np.r_[plan.q[-1], plan.v[-1]]))
+    print(f"open-loop replay ends {end:.3g} off the plan's last state")
+    for _ in range(1500):  # 3 s more, holding the goal's torque
+        x = rk4(system, x[:2], x[2:], plan.tau[-1], plan.step)
+    assert np.max(np.abs(system.wrap(x[:2] - plan.q[-1]))) > 0.1
+
+
+def test_a_saved_plan_loads_and_gives_the_same_run(realaigym_acrobot, plan, tmp_path):
+    path = plan.save(tmp_path / "plan.npz")
+    loaded = ua.SwingUpPlan.load(path)
+    for name in ("t", "q", "v", "tau"):
+        np.testing.assert_array_equal(getattr(loaded, name), getattr(plan, name))
+    assert (loaded.status, loaded.iterations, loaded.joint_names) == (plan.status, plan.iterations, plan.joint_names)
+    runs = [ua.simulate(realaigym_acrobot, ua.swing_up(realaigym_acrobot, method="optimized", plan=source),
+                        np.zeros(2), np.zeros(2), duration=3.0, dt=plan.step) for source in (plan, path)]
+    np.testing.assert_array_equal(runs[0].q, runs[1].q)
+
+
+def test_a_foreign_file_is_not_a_plan(tmp_path):
+    path = tmp_path / "other.npz"
+    np.savez(path, t=np.zeros(3))
+    with pytest.raises(ua.InputError, match="not a plan written by SwingUpPlan.save"):
+        ua.SwingUpPlan.load(path)
+
+
+def test_an_impossible_limit_is_refused_by_name(realaigym_acrobot):
+    with pytest.raises(ua.TorqueLimitError, match="no swing-up in 0.3 s within"):
+        ua.plan_swing_up(realaigym_acrobot, torque_limit=0.2, duration=0.3)
+    pendubot = ua.load(ua.models.path("realaigym_pendubot"))
+    with pytest.raises(ua.TorqueLimitError, match="holding the goal needs"):
+        ua.plan_swing_up(pendubot, torque_limit=1e-3, goal=[np.pi / 2, -np.pi / 2])
+
+
+def test_without_a_limit_the_urdfs_effort_is_used_or_one_is_asked_for(realaigym_acrobot):
+    with pytest.raises(ua.InputError, match="give torque_limit"):
+        ua.plan_swing_up(ua.load(URDF / "acrobot.urdf", gravity=9.8))
+    plan = ua.plan_swing_up(realaigym_acrobot, duration=2.0)  # the URDF's 6 N m
+    assert np.max(np.abs(plan.tau)) <= 6.0 + 1e-9
