@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from .._checks import check_vector, positive_number
+from .._kernels.rigid_body import RigidBody, rigid_body
 from ..exceptions import AnnotationError, InputError, ModelError, SimulationError
 from .annotations import declared_active_joints, resolve_partition
 from .coordinates import Coordinates, wrap_angles
@@ -28,6 +29,7 @@ from .equilibria import potential_extremum
 from .inertias import check_inertias
 from .joints import joint_info, joint_kinds
 from .resources import default_package_dirs
+from .tree import kinematic_tree
 from .urdf import build_model, read_urdf
 
 __all__ = ["System", "load", "check_system"]
@@ -516,6 +518,20 @@ class System:
         else:
             full[self.blocks.q2] = tau  # the passive entries stay zero
         return pin.aba(self.model, self.data, q_pin, v, full)
+
+    def rigid_body(self) -> RigidBody:
+        """The model's arrays for the compiled rigid-body kernels (the closed
+        loop of :func:`~underact.simulate`), read from the Pinocchio model
+        now, so they follow any edit of ``model``.
+
+        Returns
+        -------
+        RigidBody
+            Parents, joint kinds, axes and placements, inertias, armature,
+            damping and gravity as contiguous arrays
+            (:class:`~underact.model.tree.KinematicTree`).
+        """
+        return rigid_body(kinematic_tree(self.model))
 
     def linearize(self, q, v, tau) -> tuple[np.ndarray, np.ndarray]:
         """Continuous-time linearization xdot = A dx + B dtau at ``(q, v, tau)``.

@@ -1,0 +1,208 @@
+"""The compiled rigid-body kernels against Pinocchio: random trees (hypothesis)
+and every model the tests load."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import underact as ua
+from support import URDF
+from underact._kernels import rigid_body as rb
+from underact.exceptions import ModelError
+from underact.model.resources import example_robot_data_urdf
+from underact.model.tree import PRISMATIC, REVOLUTE, kinematic_tree
+
+TOLERANCE = 1e-10
+
+JOINT_TYPES = ("RX", "RY", "RZ", "RevoluteUnaligned", "RUBX", "RUBY", "RUBZ", "RevoluteUnboundedUnaligned",
+               "PX", "PY", "PZ", "PrismaticUnaligned")
+PRISMATIC_TYPES = {"PX", "PY", "PZ", "PrismaticUnaligned"}
+
+
+def continuous_unaligned_joint(axis: np.ndarray) -> pin.JointModel:
+    """A JointModelRevoluteUnboundedUnaligned about ``axis`` (its Python
+    constructor takes no axis: built by the URDF parser)."""
+    x, y, z = (float(a) for a in axis)
+    urdf = f"""<robot name="axis"><link name="a"/><link name="b"/>
+      <joint name="j" type="continuous"><parent link="a"/><child link="b"/><axis xyz="{x!r} {y!r} {z!r}"/></joint>
+    </robot>"""
+    joint = pin.buildModelFromXML(urdf).joints[1]
+    assert joint.shortname() == "JointModelRevoluteUnboundedUnaligned"
+    return joint
+
+
+def unit_vector(rng: np.random.Generator) -> np.ndarray:
+    vector = rng.normal(size=3)
+    return vector / np.linalg.norm(vector)
+
+
+def joint_model(joint_type: str, rng: np.random.Generator) -> pin.JointModel:
+    if "Unaligned" not in joint_type:
+        return getattr(pin, f"JointModel{joint_type}")()
+    axis = unit_vector(rng)
+    if joint_type == "RevoluteUnboundedUnaligned":
+        return continuous_unaligned_joint(axis)
+    return getattr(pin, f"JointModel{joint_type}")(axis)
+
+
+def random_rotation(rng: np.random.Generator) -> np.ndarray:
+    quaternion = rng.normal(size=4)
+    return pin.Quaternion(*(quaternion / np.linalg.norm(quaternion))).matrix()
+
+
+def random_inertia(rng: np.random.Generator) -> pin.Inertia:
+    rotation = random_rotation(rng)
+    principal = rng.uniform(0.01, 1.0, size=3)
+    return pin.Inertia(rng.uniform(0.1, 5.0), rng.normal(scale=0.3, size=3), rotation @ np.diag(principal) @ rotation.T)
+
+
+def build_model(parents: list[int], joint_types: list[str], rng: np.random.Generator) -> pin.Model:
+    """Joint k + 1 with parent ``parents[k]``, random placement, inertia,
+    sometimes a second body fixed to it, random armature, damping and gravity."""
+    model = pin.Model()
+    for k, (parent, joint_type) in enumerate(zip(parents, joint_types)):
+        placement = pin.SE3(random_rotation(rng), rng.normal(scale=0.5, size=3))
+        joint_id = model.addJoint(parent, joint_model(joint_type, rng), placement, f"joint{k}")
+        model.appendBodyToJoint(joint_id, random_inertia(rng), pin.SE3.Identity())
+        if rng.random() < 0.3:  # a second rigidly attached body, merged by Pinocchio
+            model.appendBodyToJoint(joint_id, random_inertia(rng),
+                                    pin.SE3(random_rotation(rng), rng.normal(scale=0.5, size=3)))
+    model.armature = rng.uniform(0.0, 0.5, size=model.nv) * (rng.random(model.nv) < 0.7)
+    model.damping = rng.uniform(0.0, 2.0, size=model.nv)
+    model.gravity = pin.Motion(rng.normal(scale=5.0, size=3), np.zeros(3))
+    return model
+
+
+class Case(NamedTuple):
+    model: pin.Model
+    depth_first: bool
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    tau: np.ndarray
+
+
+@st.composite
+def cases(draw: st.DrawFn) -> Case:
+    """Chains and branching trees of 1 to 12 joints (numbered depth first or
+    not), every joint type, random states."""
+    n = draw(st.integers(1, 12))
+    shape = draw(st.sampled_from(["chain", "depth-first tree", "any tree"]))
+    parents: list[int] = []
+    path: list[int] = []  # joints from the root to the last added one
+    for k in range(n):
+        if shape == "chain":
+            parent = k
+        elif shape == "depth-first tree":  # on the root-to-last path: subtrees stay contiguous
+            parent = draw(st.sampled_from([0, *path]))
+            path = [*path[: path.index(parent) + 1], k + 1] if parent else [k + 1]
+        else:
+            parent = draw(st.integers(0, k))
+        parents.append(parent)
+    joint_types = draw(st.lists(st.sampled_from(JOINT_TYPES), min_size=n, max_size=n))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    model = build_model(parents, joint_types, rng)
+    prismatic = np.array([t in PRISMATIC_TYPES for t in joint_types])
+    q = np.where(prismatic, rng.normal(size=n), rng.uniform(-4.0, 4.0, size=n))
+    return Case(model, shape != "any tree", q, rng.normal(size=n), rng.normal(size=n), rng.normal(scale=5.0, size=n))
+
+
+def pinocchio_configuration(model: pin.Model, q: np.ndarray) -> np.ndarray:
+    """Pinocchio's configuration of one real per joint: (cos, sin) for a continuous joint."""
+    q_pin = np.empty(model.nq)
+    for j in range(1, model.njoints):
+        joint, value = model.joints[j], q[model.joints[j].idx_v]
+        q_pin[joint.idx_q:joint.idx_q + joint.nq] = (np.cos(value), np.sin(value)) if joint.nq == 2 else value
+    return q_pin
+
+
+def reference_mass_matrix(model: pin.Model, data: pin.Data, q_pin: np.ndarray) -> np.ndarray:
+    """M(q) from columns of pin.rnea: pin.crba assumes contiguous subtrees,
+    which pin.Model.addJoint does not enforce."""
+    zero = np.zeros(model.nv)
+    gravity = pin.rnea(model, data, q_pin, zero, zero).copy()
+    return np.column_stack([pin.rnea(model, data, q_pin, zero, e) - gravity for e in np.eye(model.nv)])
+
+
+def assert_close(actual: np.ndarray, expected: np.ndarray) -> None:
+    scale = max(1.0, float(np.abs(expected).max()))
+    np.testing.assert_allclose(actual, expected, rtol=0.0, atol=TOLERANCE * scale)
+
+
+def check_against_pinocchio(model: pin.Model, q, v, a, tau, depth_first: bool = True) -> None:
+    data = model.createData()
+    q_pin = pinocchio_configuration(model, q)
+    body = rb.rigid_body(kinematic_tree(model))
+    ws = rb.workspace(body)
+    n = model.nv
+    out, mass = np.empty(n), np.empty((n, n))
+    rb.mass_matrix(body, q, ws, mass)
+    assert_close(mass, pin.crba(model, data, q_pin) if depth_first else reference_mass_matrix(model, data, q_pin))
+    rb.nonlinear_effects(body, q, v, ws, out)
+    assert_close(out, pin.nonLinearEffects(model, data, q_pin, v))
+    rb.generalized_gravity(body, q, ws, out)
+    assert_close(out, pin.computeGeneralizedGravity(model, data, q_pin))
+    rb.rnea(body, q, v, a, ws, out)
+    assert_close(out, pin.rnea(model, data, q_pin, v, a))
+    rb.aba(body, q, v, tau, ws, out)
+    assert_close(out, pin.aba(model, data, q_pin, v, tau))
+    rb.damped_aba(body, q, v, tau, ws, out)  # underact's convention: the URDF's damping opposes v
+    assert_close(out, pin.aba(model, data, q_pin, v, tau - model.damping * v))
+    rb.forward_kinematics(body, q, ws)
+    np.testing.assert_allclose(rb.potential_energy(body, ws), pin.computePotentialEnergy(model, data, q_pin),
+                               rtol=0, atol=TOLERANCE * max(1.0, abs(data.potential_energy)))
+
+
+@settings(max_examples=60, deadline=None)
+@given(cases())
+def test_kernels_equal_pinocchio_on_random_trees(case):
+    check_against_pinocchio(case.model, case.q, case.v, case.a, case.tau, case.depth_first)
+
+
+MODELS = [(URDF / f"{name}.urdf", None) for name in ua.models.names()] + [
+    (example_robot_data_urdf("double_pendulum"), ["joint1"])]
+
+
+@pytest.mark.parametrize(("path", "passive"), MODELS, ids=lambda item: getattr(item, "stem", ""))
+def test_kernels_equal_pinocchio_on_the_models_the_tests_load(path, passive):
+    system = ua.load(path, passive=passive)
+    assert system.rigid_body().parent.shape == (system.n,)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        n = system.n
+        check_against_pinocchio(system.model, rng.uniform(-4, 4, n), rng.normal(size=n), rng.normal(size=n),
+                                rng.normal(size=n))
+
+
+def test_planar_chain_of_32_links():
+    system = ua.models.planar_chain([1.0] * 32, [0.5] * 32, passive=[0])
+    rng = np.random.default_rng(1)
+    check_against_pinocchio(system.model, rng.uniform(-4, 4, 32), rng.normal(size=32), rng.normal(size=32),
+                            rng.normal(size=32))
+
+
+def test_axes_and_kinds_are_read_for_every_joint_type():
+    axis = unit_vector(np.random.default_rng(1))
+    model = pin.Model()
+    joints = [pin.JointModelRY(), pin.JointModelRevoluteUnaligned(axis), continuous_unaligned_joint(axis),
+              pin.JointModelPZ(), pin.JointModelPrismaticUnaligned(axis)]
+    for k, joint in enumerate(joints):
+        model.addJoint(k, joint, pin.SE3.Identity(), f"joint{k}")
+    tree = kinematic_tree(model)
+    np.testing.assert_array_equal(tree.kind, [REVOLUTE] * 3 + [PRISMATIC] * 2)
+    np.testing.assert_allclose(tree.axis, [[0, 1, 0], axis, axis, [0, 0, 1], axis])
+
+
+@pytest.mark.parametrize("joint", [pin.JointModelSpherical(), pin.JointModelPlanar()])
+def test_a_joint_of_several_degrees_of_freedom_is_refused(joint):
+    model = pin.Model()
+    model.addJoint(0, pin.JointModelRX(), pin.SE3.Identity(), "shoulder")
+    model.addJoint(1, joint, pin.SE3.Identity(), "wrist")
+    with pytest.raises(ModelError, match="several degrees of freedom"):
+        kinematic_tree(model)
