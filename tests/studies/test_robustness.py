@@ -97,18 +97,20 @@ def test_system_spec_survives_pickling_exactly(acrobot):
     np.testing.assert_array_equal(rebuilt.upright_configuration(), acrobot.upright_configuration())
 
 
-def test_every_effect_at_zero_reproduces_the_nominal_swing_up_exactly(acrobot):
+def test_every_effect_at_zero_reproduces_the_nominal_swing_up(acrobot):
     zero = {name: [effect.zero] for name, effect in EFFECTS.items()}
     settings = {**SHORT, "duration": 0.6}
     result = battery(acrobot, ranges=zero, repeats=1, executor=SerialExecutor(), **settings)
     direct = ua.simulate(acrobot, ua.swing_up(acrobot), acrobot.hanging_configuration(), np.zeros(2),
                          duration=settings["duration"])
     assert len(result.records) == 3 * 2 + 8  # mass, com, inertia on both links; 8 other effects
+    # to rounding: runs whose plant or controller the compiled loop cannot take
+    # (friction, signal wrappers) run in the Python loop, with Pinocchio's ABA
     for run in [result.nominal, *result.records]:
-        assert run["final_q"] == direct.q[-1].tolist()
-        assert run["final_v"] == direct.v[-1].tolist()
-        assert run["peak_torque"] == float(np.max(np.abs(direct.tau)))
-        assert run["energy"] == result.nominal["energy"]
+        np.testing.assert_allclose(run["final_q"], direct.q[-1], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(run["final_v"], direct.v[-1], rtol=0, atol=1e-12)
+        assert run["peak_torque"] == pytest.approx(float(np.max(np.abs(direct.tau))), rel=1e-12)
+        assert run["energy"] == pytest.approx(result.nominal["energy"], rel=1e-12)
 
 
 TINY = dict(effects=["mass", "velocity_noise", "pulses"],

@@ -8,7 +8,7 @@ from ._jit import inlined, kernel
 from .linalg import solve_passive_block
 from .outer_loop import outer_loop_command
 
-__all__ = ["collocated_torque", "CollocatedLaw"]
+__all__ = ["collocated_torque", "collocated_law", "CollocatedLaw"]
 
 
 @inlined
@@ -37,7 +37,7 @@ def collocated_torque(M, bias, v2, passive, active, r, A, q1dd, tau):
 
 
 @inlined
-def _law(q, v, M, bias, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active, r, A, q1dd, v2, tau):
+def collocated_law(q, v, M, bias, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active, r, A, q1dd, v2, tau):
     """The outer loop on the active joints into ``v2``, then :func:`collocated_torque`."""
     outer_loop_command(q, v, ref_q, ref_v, ref_a, kp, kd, active, wrap, tracking, v2)
     collocated_torque(M, bias, v2, passive, active, r, A, q1dd, tau)
@@ -45,20 +45,20 @@ def _law(q, v, M, bias, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, ac
 
 @kernel
 def _law_one(q, v, M, bias, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active, work, tau):
-    """:func:`_law` with its buffers in one array (v2 in its first m entries):
+    """:func:`collocated_law` with its buffers in one array (v2 in its first m entries):
     the entry from Python, where numba checks every argument (about 60 ns each)."""
     n, l, m = bias.size, passive.size, active.size
-    _law(q, v, M, bias, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active,
+    collocated_law(q, v, M, bias, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active,
          work[m:m + n], work[m + n + l:].reshape((l, l)), work[m + n:m + n + l], work[:m], tau)
 
 
 @kernel
 def _law_rows(Q, V, M, B, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active, V2, tau):
-    """:func:`_law` for each row of stacked states."""
+    """:func:`collocated_law` for each row of stacked states."""
     l = passive.size
     r, A, q1dd = np.empty(Q.shape[1]), np.empty((l, l)), np.empty(l)
     for k in range(Q.shape[0]):
-        _law(Q[k], V[k], M[k], B[k], ref_q[k], ref_v[k], ref_a[k], kp, kd, wrap, tracking, passive, active,
+        collocated_law(Q[k], V[k], M[k], B[k], ref_q[k], ref_v[k], ref_a[k], kp, kd, wrap, tracking, passive, active,
              r, A, q1dd, V2[k], tau[k])
 
 

@@ -117,8 +117,8 @@ class LQRLaw:
         return cost
 
 
-@kernel
-def _tracking_torque(q, v, q_ref, v_ref, tau_ref, K, wrap, dx, tau):
+@inlined
+def tracking_torque(q, v, q_ref, v_ref, tau_ref, K, wrap, dx, tau):
     """``tau = tau_ref - K (x - x_ref)`` about a moving reference: angle
     errors wrapped, velocity errors ``v - v_ref``."""
     n = q.size
@@ -158,6 +158,6 @@ class TrackingLQRLaw:
     def torque(self, k: int, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Torques (m,) at sample ``k`` for one checked state."""
         tau = np.empty(self._tau.shape[1])
-        _tracking_torque(q, v, self._q[k], self._v[k], self._tau[k], self._K[k], self._wrap, self._dx, tau)
+        tracking_torque(q, v, self._q[k], self._v[k], self._tau[k], self._K[k], self._wrap, self._dx, tau)
         return tau
 

@@ -5,10 +5,22 @@ from __future__ import annotations
 import numpy as np
 
 from ._jit import inlined, kernel
-from .linalg import cholesky_in_place, cholesky_solve_in_place
+from .linalg import cholesky_in_place, cholesky_solve_in_place, smallest_eigenvalue_in_place
 from .outer_loop import outer_loop_command
 
-__all__ = ["noncollocated_torque", "NonCollocatedLaw"]
+__all__ = ["noncollocated_torque", "noncollocated_law", "NonCollocatedLaw"]
+
+
+@inlined
+def _gram(M, passive, active, gram):
+    """gram <- M12 M12^T (l, l)."""
+    for i in range(passive.size):
+        for j in range(i + 1):
+            s = 0.0
+            for k in range(active.size):
+                s += M[passive[i], active[k]] * M[passive[j], active[k]]
+            gram[i, j] = s
+            gram[j, i] = s
 
 
 @inlined
@@ -25,14 +37,11 @@ def noncollocated_torque(M, bias, v1, passive, active, tol2, posture_accel, use_
     buffers; ``v2`` (m,) holds the active accelerations afterwards.
     """
     l, m = passive.size, active.size
-    for i in range(l):
-        for j in range(i + 1):
-            s = 0.0
-            for k in range(m):
-                s += M[passive[i], active[k]] * M[passive[j], active[k]]
-            gram[i, j] = s
-            gram[j, i] = s
-    smallest = gram[0, 0] if l == 1 else np.linalg.eigvalsh(gram)[0]
+    _gram(M, passive, active, gram)
+    smallest = gram[0, 0]
+    if l > 1:
+        smallest = smallest_eigenvalue_in_place(gram)
+        _gram(M, passive, active, gram)
     if smallest < tol2:
         for i in range(l):
             gram[i, i] += tol2
@@ -71,7 +80,7 @@ def noncollocated_torque(M, bias, v1, passive, active, tol2, posture_accel, use_
 
 
 @inlined
-def _law(q, v, M, bias, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active, tol2, posture,
+def noncollocated_law(q, v, M, bias, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active, tol2, posture,
          posture_kp, posture_kd, posture_wrap, use_posture, gram, y, w, v1, v2, tau):
     """The outer loop on the passive joints into ``v1``, the posture
     acceleration ``w = posture_kp (posture - q2) - posture_kd q2dot`` (when
@@ -87,11 +96,11 @@ def _law(q, v, M, bias, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, ac
 @kernel
 def _law_one(q, v, M, bias, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active, tol2, posture,
              posture_wrap, use_posture, work, tau):
-    """:func:`_law` with its buffers in one array (v1 in its first l entries)
+    """:func:`noncollocated_law` with its buffers in one array (v1 in its first l entries)
     and the posture, its kp and kd as the rows of ``posture`` (3, m): the
     entry from Python, where numba checks every argument."""
     l, m = passive.size, active.size
-    return _law(q, v, M, bias, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active, tol2,
+    return noncollocated_law(q, v, M, bias, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active, tol2,
                 posture[0], posture[1], posture[2], posture_wrap, use_posture,
                 work[2 * l + 2 * m:].reshape((l, l)), work[l + 2 * m:2 * l + 2 * m], work[l + m:l + 2 * m],
                 work[:l], work[l:l + m], tau)
@@ -100,12 +109,12 @@ def _law_one(q, v, M, bias, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive
 @kernel
 def _law_rows(Q, V, M, B, ref_q, ref_v, ref_a, kp, kd, wrap, tracking, passive, active, tol2, posture,
               posture_wrap, use_posture, V1, smallest, tau):
-    """:func:`_law` for each row of stacked states; ``smallest`` receives each
+    """:func:`noncollocated_law` for each row of stacked states; ``smallest`` receives each
     state's smallest eigenvalue of M12 M12^T."""
     l, m = passive.size, active.size
     gram, y, w, v2 = np.empty((l, l)), np.empty(l), np.empty(m), np.empty(m)
     for k in range(Q.shape[0]):
-        smallest[k] = _law(Q[k], V[k], M[k], B[k], ref_q[k], ref_v[k], ref_a[k], kp, kd, wrap, tracking,
+        smallest[k] = noncollocated_law(Q[k], V[k], M[k], B[k], ref_q[k], ref_v[k], ref_a[k], kp, kd, wrap, tracking,
                            passive, active, tol2, posture[0], posture[1], posture[2], posture_wrap,
                            use_posture, gram, y, w, V1[k], v2, tau[k])
 

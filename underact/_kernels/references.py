@@ -9,7 +9,27 @@ import numpy as np
 from ._jit import inlined, kernel
 from .linalg import solve_passive_block
 
-__all__ = ["ArctanLaw", "EnergyShapingLaw", "locked_velocity_of", "gravity_ratio_of"]
+__all__ = ["ArctanLaw", "EnergyShapingLaw", "locked_velocity_of", "gravity_ratio_of", "interpolate"]
+
+
+@inlined
+def interpolate(x, xs, ys):
+    """``numpy.interp(x, xs, ys)`` for one x (xs increasing; ys may be a
+    strided column), by the same formula, without allocating."""
+    last = xs.size - 1
+    if x <= xs[0]:
+        return ys[0]
+    if x >= xs[last]:
+        return ys[last]
+    low, high = 0, last
+    while high - low > 1:  # xs[low] <= x < xs[high]
+        middle = (low + high) // 2
+        if xs[middle] <= x:
+            low = middle
+        else:
+            high = middle
+    slope = (ys[high] - ys[low]) / (xs[high] - xs[low])
+    return slope * (x - xs[low]) + ys[low]
 
 
 @inlined

@@ -34,8 +34,8 @@ def saturate_in_place(tau, limit, peak) -> bool:
     return _saturate(tau, limit, peak)
 
 
-@kernel
-def _scale(tau, limit, peak):
+@inlined
+def scale(tau, limit, peak):
     """Scale ``tau`` along its own direction until every entry is within
     ``[-limit, limit]``, raising ``peak`` to the largest demand seen."""
     scale = 1.0
@@ -57,5 +57,5 @@ def scale_into_box(tau, limit, peak) -> bool:
     ``[-limit, limit]`` in place (for one joint, a clip) and raise ``peak``;
     whether it scaled. Unlike a clip per joint, the direction of the torque,
     hence the sign of the power delivered to each joint, is kept."""
-    return _scale(tau, limit, peak)
+    return scale(tau, limit, peak)
 

@@ -132,6 +132,57 @@ class Controller(ABC):
         self.saturation_count = 0
         self.peak_demand[:] = 0.0
 
+    def program(self, rows: int = 1):
+        """This controller as a program of the compiled closed loop, or None.
+
+        The simulators run a controller with a program in one compiled call
+        (:mod:`underact._kernels.programs`), and the others, a user's own
+        controller among them, in the Python loop. The program holds the
+        controller's constants and, per run, a row of its state, starting
+        from the state after :meth:`reset`.
+
+        Parameters
+        ----------
+        rows
+            Runs the program will hold state for (one per simulated run).
+
+        Returns
+        -------
+        NamedTuple or None
+            The program, or None when this controller (or its reference)
+            has no compiled form.
+        """
+        # only the class that compiles a law: a subclass may have changed it
+        return self._program(rows) if "_program" in type(self).__dict__ else None
+
+    def _program(self, rows: int):
+        """The program of a class with a compiled form."""
+        raise NotImplementedError
+
+    def absorb(self, program, row: int = 0) -> None:
+        """Take back the state of run ``row`` of a program that the compiled
+        loop has run, as if the Python loop had called this controller.
+
+        Parameters
+        ----------
+        program
+            The program :meth:`program` built.
+        row
+            The run.
+        """
+        if self.torque_limit is not None:  # without a limit nothing is tracked, as in the call
+            self.saturation_count = int(program.state[row, 0])
+            self.peak_demand[:] = program.state[row, 1:1 + self.system.n_active]
+
+    def _limit(self) -> np.ndarray:
+        """The limit of the compiled programs (inf: none)."""
+        return np.full(self.system.n_active, np.inf) if self.torque_limit is None else self.torque_limit.copy()
+
+    def _state_rows(self, rows: int, extra: int = 0) -> np.ndarray:
+        """A program's state after reset: per run the saturation count, the
+        peak demand (m) and ``extra`` entries, zero."""
+        return np.zeros((rows, 1 + self.system.n_active + extra))
+
     def batch_torques(self, t: float, Q: np.ndarray, V: np.ndarray, dynamics, balancing: np.ndarray) -> np.ndarray:
         """Saturated torques (N, m) at checked stacked states.
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._kernels.collocated import CollocatedLaw
+from .._kernels.programs import CollocatedProgram
 from ..model.system import System
 from .base import ModelBasedController, stacked
 from .outer_loop import OuterLoop, check_reference
@@ -59,6 +60,7 @@ class CollocatedPFL(ModelBasedController):
         self.reference = check_reference(reference, m, np.zeros(m), "active")
         outer = OuterLoop(system, "active", self.reference, kp, kd, outer_loop)
         self.outer_loop, self.kp, self.kd = outer.loop, outer.kp, outer.kd
+        self._outer = outer
         self._law = CollocatedLaw(system.n, system.passive_index, system.active_index, outer.kp, outer.kd,
                                   outer.wrap, outer.tracking)
 
@@ -72,6 +74,14 @@ class CollocatedPFL(ModelBasedController):
         if q.ndim == 1:
             return self._law.torque(q, v, M, bias, ref_q, ref_v, ref_a)
         return self._law.torques(q, v, M, bias, *stacked(len(q), ref_q, ref_v, ref_a))
+
+    def _program(self, rows: int = 1) -> CollocatedProgram | None:
+        reference = self.reference.program()
+        if reference is None:
+            return None
+        system, outer = self.system, self._outer
+        return CollocatedProgram(system.rigid_body(), system.passive_index, system.active_index, outer.kp, outer.kd,
+                                 outer.wrap, outer.tracking, self._limit(), self._state_rows(rows), reference)
 
     def reset(self) -> None:
         super().reset()

@@ -9,6 +9,7 @@ import pinocchio as pin
 
 from .._checks import finite_number, finite_vector
 from .._kernels.energy import EnergyLaw
+from .._kernels.programs import ConstantRef, EnergyProgram
 from .._kernels.saturation import scale_into_box
 from ..exceptions import InputError
 from ..model.scales import natural_frequency
@@ -196,6 +197,21 @@ class EnergyPFL(Controller):
         if self.torque_limit is not None and scale_into_box(tau, self.torque_limit, self.peak_demand):
             self.saturation_count += 1
         return tau
+
+    def _program(self, rows: int = 1) -> EnergyProgram | None:
+        stroke = ConstantRef(self._goal) if self._constant else self.reference.program()
+        if stroke is None:
+            return None
+        system = self.system
+        state = self._state_rows(rows, 1)  # ..., the energy deficit of the last call
+        state[:, -1] = 1.0
+        return EnergyProgram(system.rigid_body(), system.passive_index, system.active_index, self._settings,
+                             self.kick_direction, angle_flags(system, system.active_index), self._goal,
+                             self._limit(), state, stroke, not self._constant)
+
+    def absorb(self, program, row: int = 0) -> None:
+        super().absorb(program, row)
+        self.last_deficit = float(program.state[row, -1])
 
     def reset(self) -> None:
         super().reset()

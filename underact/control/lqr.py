@@ -7,6 +7,7 @@ from scipy.linalg import LinAlgError, solve_continuous_are, solve_discrete_are
 
 from .._checks import positive_number
 from .._kernels.lqr import LQRLaw
+from .._kernels.programs import LQRProgram
 from ..exceptions import InputError
 from ..model.scales import natural_frequency, torque_scale
 from ..model.system import System
@@ -177,6 +178,10 @@ class LQR(Controller):
             Active torques (m,), or (N, m), in N m, before saturation.
         """
         return self._law.torque(q, v)
+
+    def _program(self, rows: int = 1) -> LQRProgram:
+        return LQRProgram(self.goal, self.tau_eq, np.ascontiguousarray(self.K), np.ascontiguousarray(self.S),
+                          angle_flags(self.system, np.arange(self.system.n)), self._limit(), self._state_rows(rows))
 
     def __repr__(self) -> str:
         return f"LQR(goal={np.round(self.goal, 6).tolist()}{self._limit_repr()})"

@@ -8,6 +8,7 @@ import numpy as np
 
 from .._checks import finite_vector, nonnegative_number
 from .._kernels.noncollocated import NonCollocatedLaw
+from .._kernels.programs import NonCollocatedProgram
 from ..exceptions import CouplingError, InputError, UnderactWarning
 from ..model.coupling import require_coupling
 from ..model.system import System
@@ -131,6 +132,7 @@ class NonCollocatedPFL(ModelBasedController):
         self.reference = check_reference(reference, l, default, "passive")
         outer = OuterLoop(system, "passive", self.reference, kp, kd, outer_loop)
         self.outer_loop, self.kp, self.kd = outer.loop, outer.kp, outer.kd
+        self._outer = outer
         if posture is not None:
             posture = finite_vector(posture, m, f"posture (active joints {list(system.active_joints)})")
         self.posture = posture
@@ -172,6 +174,31 @@ class NonCollocatedPFL(ModelBasedController):
             self._near_singular(t, q[np.flatnonzero(singular)[0]], float(np.min(smallest)),
                                 int(np.count_nonzero(singular)))
         return tau
+
+    def _program(self, rows: int = 1) -> NonCollocatedProgram | None:
+        """The compiled program (see :meth:`Controller.program`); None with
+        ``on_singular="raise"``, which the compiled loop cannot raise."""
+        reference = self.reference.program()
+        if reference is None or self.on_singular == "raise":
+            return None
+        system, outer, m = self.system, self._outer, self.system.n_active
+        posture = np.vstack([np.zeros(m) if self.posture is None else self.posture, self.posture_kp,
+                             self.posture_kd])
+        # state: ..., near-singular calls, the time of the first
+        return NonCollocatedProgram(system.rigid_body(), system.passive_index, system.active_index, outer.kp,
+                                    outer.kd, outer.wrap, outer.tracking, self._tol2, posture,
+                                    angle_flags(system, system.active_index), self.posture is not None,
+                                    self._limit(), self._state_rows(rows, 2), reference)
+
+    def absorb(self, program, row: int = 0) -> None:
+        super().absorb(program, row)
+        m = self.system.n_active
+        count, first = int(program.state[row, 1 + m]), float(program.state[row, 2 + m])
+        if count:
+            if self.singular_count == 0:
+                warnings.warn(f"M12 near-singular from t = {first:.4f} on ({count} calls): using a damped "
+                              "pseudo-inverse (q1dd only approximates v1)", UnderactWarning, stacklevel=4)
+            self.singular_count += count
 
     def reset(self) -> None:
         super().reset()

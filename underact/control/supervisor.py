@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from .._checks import nonnegative_number, positive_number
-from ..exceptions import InputError
+from .._kernels.programs import SWITCH_TIMES, SupervisorProgram
+from ..exceptions import InputError, UnderactWarning
 from ..model.scales import natural_frequency
 from .base import Controller
 from .lqr import LQR
@@ -223,6 +226,29 @@ class Supervisor(Controller):
         tau = np.clip(tau, -limit, limit)
         last[:] = tau
         return tau
+
+    def _program(self, rows: int = 1) -> SupervisorProgram | None:
+        swing = self.swing_up.program(rows)
+        if swing is None:
+            return None
+        m = self.system.n_active
+        # state: mode, time of the last switch, switches, carried offset (m), last torque (m), switch times
+        return SupervisorProgram(swing, self.balance.program(rows), self.threshold, self.exit_threshold,
+                                 self.earliest, self.handover == "carry", self.decay,
+                                 np.zeros((rows, 3 + 2 * m + SWITCH_TIMES)))
+
+    def absorb(self, program, row: int = 0) -> None:
+        self.swing_up.absorb(program.swing, row)
+        self.balance.absorb(program.balance, row)
+        state, m = program.state[row], self.system.n_active
+        self.mode = "balance" if state[0] == 1.0 else "swing-up"
+        self._switched_at = float(state[1])
+        count = int(state[2])
+        self._offset[:], self._last[:] = state[3:3 + m], state[3 + m:3 + 2 * m]
+        self.switch_times = state[3 + 2 * m:3 + 2 * m + min(count, SWITCH_TIMES)].tolist()
+        if count > SWITCH_TIMES:
+            warnings.warn(f"the supervisor switched {count} times; switch_times keeps the first {SWITCH_TIMES}",
+                          UnderactWarning, stacklevel=4)
 
     def reset(self) -> None:
         super().reset()

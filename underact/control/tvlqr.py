@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._kernels.lqr import TrackingLQRLaw
+from .._kernels.programs import TVLQRProgram
 from ..exceptions import InputError
 from ..model.system import System
 from ..planning.plan import SwingUpPlan
@@ -91,6 +92,17 @@ class TVLQR(Controller):
         if self._balancing:
             return self.balance.law(t, q, v)
         return self._law.torque(k, q, v)
+
+    def _program(self, rows: int = 1) -> TVLQRProgram:
+        plan = self.plan
+        # state: ..., whether the balance LQR runs
+        return TVLQRProgram(plan.step, plan.q, plan.v, plan.tau, np.ascontiguousarray(self.K),
+                            angle_flags(self.system, np.arange(self.system.n)), self._limit(),
+                            self._state_rows(rows, 1), self.balance.program())
+
+    def absorb(self, program, row: int = 0) -> None:
+        super().absorb(program, row)
+        self._balancing = bool(program.state[row, 1 + self.system.n_active])
 
     def reset(self) -> None:
         super().reset()

@@ -17,7 +17,7 @@ from .._checks import positive_integer
 from ..exceptions import InputError
 from .system import System, check_system
 
-__all__ = ["BatchDynamics"]
+__all__ = ["BatchDynamics", "check_batch_states"]
 
 
 class BatchDynamics:
@@ -59,15 +59,7 @@ class BatchDynamics:
         InputError
             Not (N, n) arrays of one shape, or a non-finite entry.
         """
-        n = self.system.n
-        Q = np.atleast_2d(np.asarray(Q, dtype=float))
-        V = np.atleast_2d(np.asarray(V, dtype=float))
-        if Q.ndim != 2 or Q.shape[1] != n or V.shape != Q.shape:
-            raise InputError(f"batched states must be (N, {n}) arrays of the same shape, "
-                             f"got Q {Q.shape} and V {V.shape}")
-        if not (np.all(np.isfinite(Q)) and np.all(np.isfinite(V))):
-            raise InputError("batched states contain non-finite entries")
-        return Q, V
+        return check_batch_states(self.system, Q, V)
 
     def configurations(self, Q: np.ndarray) -> np.ndarray:
         """Pinocchio configurations (N, nq) of minimal coordinates Q (N, n).
@@ -229,3 +221,30 @@ class BatchDynamics:
         """
         M, bias = self._mass_and_base(self.configurations(Q), V)
         return M, self._damped(bias, V)
+
+
+def check_batch_states(system: System, Q, V) -> tuple[np.ndarray, np.ndarray]:
+    """Q, V as float arrays (N, n) for ``system``, or :class:`InputError`
+    naming the shape or the non-finite entry (see :meth:`BatchDynamics.check_states`).
+
+    Parameters
+    ----------
+    system
+        The system.
+    Q, V
+        Positions and velocities (N, n), or one state (n,).
+
+    Returns
+    -------
+    Q, V : numpy.ndarray
+        Float arrays (N, n).
+    """
+    n = system.n
+    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    V = np.atleast_2d(np.asarray(V, dtype=float))
+    if Q.ndim != 2 or Q.shape[1] != n or V.shape != Q.shape:
+        raise InputError(f"batched states must be (N, {n}) arrays of the same shape, "
+                         f"got Q {Q.shape} and V {V.shape}")
+    if not (np.all(np.isfinite(Q)) and np.all(np.isfinite(V))):
+        raise InputError("batched states contain non-finite entries")
+    return Q, V

@@ -8,16 +8,20 @@ are stacked as rows: ``Q`` and ``V`` are (N, n), torques (N, m).
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
 
 from .._checks import positive_integer
+from .._kernels.programs import run_batch
 from ..control.base import Controller
+from ..control.supervisor import Supervisor
 from ..exceptions import InputError, SimulationError
-from ..model.batch import BatchDynamics
+from ..model.batch import BatchDynamics, check_batch_states
 from ..model.system import System, check_system
 from .checks import check_controller, check_steps
+from .compiled import compiled_program
 
 __all__ = ["BatchTrajectory", "control_batch", "simulate_batch", "rk4_batch_step"]
 
@@ -104,7 +108,8 @@ class BatchTrajectory:
 
 
 def simulate_batch(system: System, controller: Controller, Q0, V0, duration: float = 10.0,
-                   dt: float = 1e-3, record_every: int = 10, threads: int | None = None) -> BatchTrajectory:
+                   dt: float = 1e-3, record_every: int = 10, threads: int | None = None,
+                   method: str = "auto") -> BatchTrajectory:
     """Simulate N closed loops at once (same system and controller, one row of
     ``Q0``/``V0`` each), with the same RK4 and zero-order hold as
     :func:`underact.simulate` (control every ``dt``).
@@ -131,7 +136,15 @@ def simulate_batch(system: System, controller: Controller, Q0, V0, duration: flo
         Keep one sample every this many steps (a positive integer), plus
         the last.
     threads
-        C++ threads for Pinocchio's batched calls (default: every core).
+        Threads (default: every core): of the compiled loop, parallel over
+        runs, or of Pinocchio's batched calls in the Python loop.
+    method
+        ``"auto"`` (default): the compiled closed loop
+        (:mod:`underact.simulation.compiled`), each run in one compiled
+        call, in parallel, when the controller has a program (every
+        built-in controller, EnergyPFL and TVLQR included) and the plant is
+        a plain System; else the Python loop over the stacked states.
+        ``"compiled"`` (or :class:`InputError`) or ``"python"``.
 
     Returns
     -------
@@ -148,15 +161,40 @@ def simulate_batch(system: System, controller: Controller, Q0, V0, duration: flo
     """
     check_controller(controller, check_system(system))
     _require_controller(controller)
-    dynamics = BatchDynamics(system, threads)
-    Q, V = dynamics.check_states(Q0, V0)
+    threads = (os.cpu_count() or 1) if threads is None else positive_integer(threads, "threads")
+    Q, V = check_batch_states(system, Q0, V0)
     Q, V = Q.copy(), V.copy()
     dt = check_steps(duration, dt, None, 1)[0]
     steps = int(round(float(duration) / dt))
     record_every = positive_integer(record_every, "record_every")
     controller.reset()
+    kept = np.array(sorted(set(range(0, steps + 1, record_every)) | {steps}))
+    program = compiled_program(controller, system, method, len(Q))
+    if program is None:
+        return _python_batch(system, controller, Q, V, dt, steps, kept, threads)
+    return _compiled_batch(system, controller, program, Q, V, dt, steps, record_every, kept, threads)
+
+
+def _compiled_batch(system, controller, program, Q, V, dt, steps, record_every, kept, threads) -> BatchTrajectory:
+    """Every run in one compiled call, in parallel over runs."""
+    shape = (len(kept), len(Q))
+    out_q, out_v = np.empty(shape + (system.n,)), np.empty(shape + (system.n,))
+    out_tau, out_mode = np.empty(shape + (system.n_active,)), np.zeros(shape, dtype=np.int8)
+    saturated, failures = np.zeros(shape, dtype=bool), np.full(len(Q), -1, dtype=np.int64)
+    run_batch(system.rigid_body(), system.active_index, program, Q, V, dt, steps, record_every, out_q, out_v, out_tau,
+              out_mode, saturated, failures, threads)
+    failed = np.flatnonzero(failures >= 0)
+    if failed.size:
+        raise SimulationError(f"run {int(failed[0])} became non-finite at t = {failures[failed[0]] * dt:.6g} s")
+    # as in the Python loop, only a Supervisor reports its runs' modes
+    balancing = (out_mode == 1) if isinstance(controller, Supervisor) else np.zeros(shape, dtype=bool)
+    return BatchTrajectory(kept * dt, out_q, out_v, out_tau, balancing)
+
+
+def _python_batch(system, controller, Q, V, dt, steps, kept, threads) -> BatchTrajectory:
+    """The stacked states stepped together, the controller's batched law called from Python."""
+    dynamics = BatchDynamics(system, threads)
     balancing = np.zeros(len(Q), dtype=bool)
-    kept = sorted(set(range(0, steps + 1, record_every)) | {steps})
     out_q, out_v, out_tau, out_b = [], [], [], []
     for k in range(steps + 1):
         tau = controller.batch_torques(k * dt, Q, V, dynamics, balancing)
@@ -168,8 +206,7 @@ def simulate_batch(system: System, controller: Controller, Q0, V0, duration: flo
         bad = ~(np.all(np.isfinite(Q), axis=1) & np.all(np.isfinite(V), axis=1))
         if np.any(bad):
             raise SimulationError(f"run {int(np.flatnonzero(bad)[0])} became non-finite at t = {(k + 1) * dt:.6g} s")
-    return BatchTrajectory(np.array(kept) * dt, np.array(out_q), np.array(out_v), np.array(out_tau),
-                           np.array(out_b))
+    return BatchTrajectory(kept * dt, np.array(out_q), np.array(out_v), np.array(out_tau), np.array(out_b))
 
 
 def rk4_batch_step(dynamics: BatchDynamics, Q, V, tau, h):

@@ -5,9 +5,11 @@ from __future__ import annotations
 import numpy as np
 
 from .._kernels.integrators import all_finite, rk4_combine, rk4_stage
+from .._kernels.programs import run
 from ..exceptions import InputError, SimulationError
 from ..model.system import System, check_system
 from .checks import check_controller, check_steps
+from .compiled import MODE_NAMES, compiled_program
 from .trajectory import Trajectory
 
 __all__ = ["simulate", "rk4_step"]
@@ -23,6 +25,7 @@ def simulate(
     control_dt: float | None = None,
     substeps: int = 1,
     progress: bool = False,
+    method: str = "auto",
 ) -> Trajectory:
     """Integrate ``M qdd + h + phi = S^T tau`` under ``tau = controller(t, q, v)``.
 
@@ -56,6 +59,12 @@ def simulate(
         ``dt / substeps``, with the torque held.
     progress
         Show a progress bar (tqdm) for long runs.
+    method
+        ``"auto"`` (default): the compiled closed loop
+        (:mod:`underact.simulation.compiled`) for a built-in controller on a
+        plain System, the Python loop otherwise; ``"compiled"`` (or
+        :class:`InputError`); ``"python"``. Both give the same trajectory
+        (to rounding) and leave the controller in the same state.
 
     Returns
     -------
@@ -79,6 +88,43 @@ def simulate(
     steps = int(round(float(duration) / dt))
     if hasattr(controller, "reset"):
         controller.reset()
+    program = compiled_program(controller, system, method)
+    loop = _python_loop if program is None else _compiled_loop
+    return loop(system, controller, program, q, v, dt, steps, control_every, substeps, progress)
+
+
+def _compiled_loop(system, controller, program, q, v, dt, steps, control_every, substeps, progress):
+    """The whole run in compiled code (several calls with a progress bar, each starting at a control step)."""
+    n, m = system.n, system.n_active
+    out_q, out_v, out_tau = np.empty((steps + 1, n)), np.empty((steps + 1, n)), np.empty((steps + 1, m))
+    out_mode, saturated = np.zeros(steps + 1, dtype=np.int8), np.zeros(steps + 1, dtype=bool)
+    tau = np.zeros(m)
+    plant, active = system.rigid_body(), system.active_index
+    bar = _progress_bar(steps, progress)
+    chunk = steps if bar is None else control_every * max(1, steps // 100 // control_every)
+    first = 0
+    while first < steps:  # at least one step (check_steps)
+        count = min(chunk, steps - first)
+        failed_at, torque = run(plant, active, program, q, v, tau, dt, first, count, first + count == steps,
+                                control_every, substeps, out_q, out_v, out_tau, out_mode, saturated)
+        if failed_at >= 0:
+            controller.absorb(program)
+            _close(bar)
+            if torque:
+                raise _torque_error(tau, failed_at * dt, q, v)
+            last = failed_at - 1
+            raise _state_error(failed_at * dt, last * dt, out_q[last], out_v[last], out_tau[last])
+        first += count
+        if bar is not None:
+            bar.update(count)
+    _close(bar)
+    controller.absorb(program)
+    return Trajectory(np.arange(steps + 1) * dt, out_q, out_v, out_tau, MODE_NAMES[out_mode], system.joint_names,
+                      system.active_joints, saturated)
+
+
+def _python_loop(system, controller, program, q, v, dt, steps, control_every, substeps, progress):
+    """The run with the controller called from Python at every control step."""
     n, m = system.n, system.n_active
     t_out = np.arange(steps + 1) * dt
     q_out = np.empty((steps + 1, n))
@@ -109,15 +155,11 @@ def simulate(
         for _ in range(substeps):
             q, v, finite = rk4_step(system, q, v, tau, h, stages)
         if not finite:
-            raise SimulationError(
-                f"the state became non-finite at t = {t + dt:.6g} s (last finite state at "
-                f"t = {t:.6g} s: q = {q_out[k].tolist()}, v = {v_out[k].tolist()}, "
-                f"tau = {tau.tolist()})"
-            )
+            _close(bar)
+            raise _state_error(t + dt, t, q_out[k], v_out[k], tau)
         if bar is not None:
             bar.update(1)
-    if bar is not None:
-        bar.close()
+    _close(bar)
     return Trajectory(t_out, q_out, v_out, tau_out, np.array(mode_out), system.joint_names,
                       system.active_joints, saturated)
 
@@ -133,9 +175,18 @@ def _control(controller, t: float, q: np.ndarray, v: np.ndarray, m: int) -> np.n
     if tau.shape != (m,):
         raise InputError(f"controller {controller!r} returned {tau.shape[0]} torques, expected {m}")
     if not all_finite(tau):
-        raise SimulationError(f"the controller returned a non-finite torque {tau.tolist()} at t = {t:.6g} s "
-                              f"(q = {q.tolist()}, v = {v.tolist()})")
+        raise _torque_error(tau, t, q, v)
     return tau
+
+
+def _torque_error(tau, t: float, q, v) -> SimulationError:
+    return SimulationError(f"the controller returned a non-finite torque {tau.tolist()} at t = {t:.6g} s "
+                           f"(q = {q.tolist()}, v = {v.tolist()})")
+
+
+def _state_error(t: float, last: float, q, v, tau) -> SimulationError:
+    return SimulationError(f"the state became non-finite at t = {t:.6g} s (last finite state at t = {last:.6g} s: "
+                           f"q = {q.tolist()}, v = {v.tolist()}, tau = {tau.tolist()})")
 
 
 def rk4_step(system: System, q, v, tau, h, stages):
@@ -176,6 +227,11 @@ def rk4_step(system: System, q, v, tau, h, stages):
     q_next, v_next = np.empty_like(q), np.empty_like(v)
     finite = rk4_combine(q, v, v2, v3, v4, a1, a2, a3, a4, h, q_next, v_next)
     return q_next, v_next, finite
+
+
+def _close(bar) -> None:
+    if bar is not None:
+        bar.close()
 
 
 def _progress_bar(steps: int, enabled: bool):

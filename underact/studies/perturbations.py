@@ -329,20 +329,23 @@ class Perturbation:
 
         Returns
         -------
-        plant : Plant
-            The simulated plant: the edited model, with the friction of a
-            ``viscous`` or ``coulomb`` effect (Coulomb smoothed over
-            0.01 w0 rad/s).
+        plant : System
+            The simulated plant: the edited model; a :class:`Plant` with
+            the friction of a ``viscous`` or ``coulomb`` effect (Coulomb
+            smoothed over 0.01 w0 rad/s) or the external force of pulses.
         controller
             ``controller`` itself, or wrapped by a signal effect (noise, lag,
             delay, pulses).
         """
         model = system.model.copy()
         _MODEL_EDITS.get(self.effect, _no_edit)(model, self.size, self.link, system)
-        friction = {"viscous": 0.0, "coulomb": 0.0, "coulomb_velocity": 0.01 * natural_frequency(system)}
-        if self.effect in ("viscous", "coulomb"):
-            friction[self.effect] = self.size
-        plant = spec.build(Plant, model=model, **friction)
+        if self.effect in ("viscous", "coulomb", "pulses"):
+            friction = {"viscous": 0.0, "coulomb": 0.0, "coulomb_velocity": 0.01 * natural_frequency(system)}
+            if self.effect != "pulses":
+                friction[self.effect] = self.size
+            plant = spec.build(Plant, model=model, **friction)
+        else:  # a plain System: the compiled loop can run it
+            plant = spec.build(System, model=model)
         return plant, self._wrap(controller, plant, system, seed, horizon)
 
     def _wrap(self, controller, plant: Plant, system: System, seed, horizon: float):

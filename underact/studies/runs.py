@@ -18,6 +18,7 @@ from ..exceptions import InputError, SimulationError
 from ..model.batch import BatchDynamics
 from ..model.system import System
 from ..simulation.batch import control_batch, simulate_batch
+from ..simulation.compiled import compiled_program
 from ..simulation.simulate import simulate
 from .criterion import Criterion
 from .executors import map_items
@@ -74,6 +75,8 @@ def run(item: WorkItem) -> list[dict]:
 
 
 def _batchable(controller, system: System, item: WorkItem) -> bool:
+    if compiled_program(controller, system, "auto") is not None:
+        return True
     try:
         control_batch(controller, 0.0, item.Q0[:1], item.V0[:1], BatchDynamics(system, 1))
     except InputError:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..._checks import finite_array, finite_number
+from ..._kernels.programs import ArctanRef
 from ..._kernels.references import ArctanLaw
 from ...model.system import System, check_system
 from ..base import as_gain, checked_states
@@ -68,6 +69,10 @@ class ArctanReference(Reference):
     def evaluate(self, t, q, v, M):
         # the controller's entry (M is not needed): one Python frame, not two
         return self._law.positions(v), self._zeros, self._zeros
+
+    def _program(self) -> ArctanRef:
+        return ArctanRef(self.system.passive_index, np.ascontiguousarray(self.driver), self.gain,
+                         2.0 / np.pi * self.alpha)
 
     def __repr__(self) -> str:
         return f"ArctanReference(alpha={self.alpha.tolist()}, gain={self.gain:g})"

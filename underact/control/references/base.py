@@ -17,6 +17,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ..._checks import finite_vector
+from ..._kernels.programs import ConstantRef
 from ...exceptions import InputError
 
 __all__ = ["Reference", "ConstantReference", "TimeReference", "rows_of"]
@@ -109,6 +110,22 @@ class Reference(ABC):
                                  f"expected {' or '.join(map(str, dict.fromkeys(shapes)))}")
         return parts
 
+    def program(self):
+        """This reference as a program of the compiled closed loop, or None
+        (the default: its controller then runs in the Python loop).
+
+        Returns
+        -------
+        NamedTuple or None
+            One of the reference programs of :mod:`underact._kernels.programs`.
+        """
+        # only the class that compiles it: a subclass may have changed the law
+        return self._program() if "_program" in type(self).__dict__ else None
+
+    def _program(self):
+        """The program of a class with a compiled form."""
+        raise NotImplementedError
+
     def reset(self) -> None:  # noqa: B027 (a hook: most references keep no state)
         """Forget internal state (none by default)."""
 
@@ -140,6 +157,9 @@ class ConstantReference(Reference):
 
     def evaluate(self, t, q, v, M):  # the controller's entry, one frame
         return self.position, self._zeros, self._zeros
+
+    def _program(self) -> ConstantRef:
+        return ConstantRef(self.position)
 
     def __repr__(self) -> str:
         return f"ConstantReference({self.position.tolist()})"

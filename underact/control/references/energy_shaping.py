@@ -6,6 +6,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..._checks import finite_number, finite_vector
+from ..._kernels.programs import EnergyShapingRef
 from ..._kernels.references import EnergyShapingLaw, gravity_ratio_of, locked_velocity_of
 from ...exceptions import InputError
 from ...model.batch import BatchDynamics
@@ -249,6 +250,11 @@ class EnergyShapingReference(Reference):
         if q.ndim == 2:
             return self._positions(q, v, M), self._zeros, self._zeros
         return self._position(q, v, M), self._zeros, self._zeros
+
+    def _program(self) -> EnergyShapingRef:
+        return EnergyShapingRef(self.goal_energy, self.energy_range, np.ascontiguousarray(self._rest),
+                                self._rest_norm, self._undefined_below, self.w0, self.gain, self.nudge,
+                                self.center.copy(), 2.0 / np.pi * self.alpha, self._centred.copy())
 
     def __repr__(self) -> str:
         return (f"EnergyShapingReference(alpha={self.alpha.tolist()}, gain={self.gain:g}, "

@@ -7,6 +7,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..._checks import finite_number
+from ..._kernels.programs import HomoclinicRef
 from ...exceptions import InputError
 from ...model.scales import natural_frequency
 from ...model.system import System, check_system
@@ -183,6 +184,10 @@ class HomoclinicReference(Reference):
             return self._position(q, v, M), self._zeros, self._zeros
         rows = zip(q, v, [None] * len(q) if M is None else M)
         return np.array([self._position(*row) for row in rows]), self._zeros, self._zeros
+
+    def _program(self) -> HomoclinicRef:
+        return HomoclinicRef(self._grid, self._a, self._mu, self._W, float(self.goal[self.system.passive_index][0]),
+                             self.w0, self.gain, self.nudge, self.depth, self.sign, self._scaled_alpha)
 
     def __repr__(self) -> str:
         return f"HomoclinicReference(alpha={self.alpha:g}, gain={self.gain:g}, nudge={self.nudge:g})"

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..._kernels.programs import PlanRef
 from ...exceptions import InputError
 from ...model.system import System, check_system
 from ...planning.plan import SwingUpPlan
@@ -63,6 +64,9 @@ class PlanReference(Reference):
     def evaluate(self, t, q, v, M):
         # one state or a stack at one time: the reference does not depend on the state
         return self(t, q, v)
+
+    def _program(self) -> PlanRef:
+        return PlanRef(self.plan.t, *(np.ascontiguousarray(samples) for samples in self._samples))
 
     def __repr__(self) -> str:
         return f"PlanReference({self.output} joints of {self.plan!r})"

@@ -1,0 +1,278 @@
+"""The compiled closed loop against the Python loop: the same trajectory, the
+same outcome and the same controller state afterwards, for every built-in
+controller and the recipe's methods; batched equal to single; and where
+the Python loop still runs."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+import underact as ua
+from support import URDF
+from underact import (
+    LQR,
+    ArctanReference,
+    CollocatedPFL,
+    ConstantReference,
+    EnergyPFL,
+    NonCollocatedPFL,
+    Supervisor,
+    TimeReference,
+)
+from underact.exceptions import InputError, SimulationError, UnderactWarning
+from underact.planning import plan_swing_up
+from underact.simulation import simulate_batch
+from underact.simulation.compiled import compiled_program
+from underact.studies.perturbations import Plant
+
+SYSTEMS = {name: ua.load(URDF / f"{name}.urdf") for name in
+           ("acrobot", "pendubot", "gymnast", "realaigym_acrobot", "realaigym_pendubot")}
+
+
+@pytest.fixture(scope="module")
+def plan():
+    return plan_swing_up(SYSTEMS["realaigym_acrobot"])
+
+
+def limit(system):
+    """A limit that the laws below reach in their first second."""
+    return 0.05 * ua.model.scales.torque_scale(system)
+
+
+def built_in(name, system, plan):
+    """Every kind of program: each law on each kind of reference, the
+    Supervisor with both hand-overs, TVLQR."""
+    m = system.n_active
+    lqr = LQR(system, torque_limit=limit(system))
+    arctan = CollocatedPFL(system, ArctanReference(system, alpha=1.0), kp=50.0, kd=10.0, torque_limit=limit(system))
+    return {
+        "lqr": lambda: lqr,
+        "collocated-constant": lambda: CollocatedPFL(system, ConstantReference(np.full(m, 1.5)), kp=50.0, kd=5.0,
+                                                     torque_limit=limit(system)),
+        "collocated-arctan": lambda: arctan,
+        "noncollocated-constant": lambda: NonCollocatedPFL(system, kp=20.0, kd=8.0, torque_limit=limit(system),
+                                                           posture=np.zeros(m) if m > 1 else None),
+        "energy": lambda: EnergyPFL(system, torque_limit=limit(system)),
+        "supervisor-switch": lambda: Supervisor(arctan, lqr, threshold=5.0, handover="switch"),
+        "tvlqr": lambda: ua.TVLQR(system, plan, torque_limit=6.0),
+        "optimized-pfl": lambda: ua.swing_up(system, "optimized", plan=plan, tracking="pfl"),
+    }[name]()
+
+
+def recipe(robot, method, plan=None):
+    system = SYSTEMS[robot]
+    if method == "optimized":
+        return ua.swing_up(system, "optimized", plan=plan)
+    return ua.swing_up(system, method)
+
+
+def start(system, offset=0.05, speed=0.3):
+    v0 = np.zeros(system.n)
+    v0[system.passive_index] = speed
+    return system.hanging_configuration() + offset, v0
+
+
+def snapshot(controller):
+    """What a run leaves in a controller."""
+    state = {"saturation_count": controller.saturation_count, "peak_demand": controller.peak_demand.copy(),
+             "mode": controller.mode}
+    for name in ("switch_times", "singular_count", "last_deficit"):
+        if hasattr(controller, name):
+            state[name] = getattr(controller, name)
+    return state
+
+
+def both_loops(system, controller, duration, q0, v0, **options):
+    runs = {}
+    for method in ("compiled", "python"):
+        trajectory = ua.simulate(system, controller, q0, v0, duration=duration, method=method, **options)
+        runs[method] = trajectory, snapshot(controller)
+    return runs["compiled"], runs["python"]
+
+
+def assert_same_run(compiled, python, atol=1e-9):
+    (a, state_a), (b, state_b) = compiled, python
+    for field in ("q", "v", "tau"):
+        np.testing.assert_allclose(getattr(a, field), getattr(b, field), rtol=0, atol=atol, err_msg=field)
+    assert (a.mode == b.mode).all()
+    assert (a.saturated == b.saturated).all()
+    assert state_a.keys() == state_b.keys()
+    for key, value in state_a.items():
+        if isinstance(value, str):
+            assert value == state_b[key], key
+        else:
+            np.testing.assert_allclose(np.asarray(value, float), np.asarray(state_b[key], float), rtol=0,
+                                       atol=atol, err_msg=key)
+
+CONTROLLERS = ["lqr", "collocated-constant", "collocated-arctan", "noncollocated-constant", "energy",
+               "supervisor-switch"]
+
+
+@pytest.mark.parametrize("robot", ["acrobot", "pendubot", "gymnast"])
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_a_compiled_run_equals_the_python_loops_over_the_first_second(robot, name):
+    system = SYSTEMS[robot]
+    controller = built_in(name, system, None)
+    compiled, python = both_loops(system, controller, 1.0, *start(system))
+    assert_same_run(compiled, python)
+    if name != "supervisor-switch":  # the limit was reached: saturation is compared, not vacuous
+        assert compiled[1]["saturation_count"] > 0
+
+
+@pytest.mark.parametrize("name", ["tvlqr", "optimized-pfl"])
+def test_a_compiled_run_of_a_plan_equals_the_python_loops(name, plan):
+    system = SYSTEMS["realaigym_acrobot"]
+    compiled, python = both_loops(system, built_in(name, system, plan), plan.t[-1] + 2.0,
+                                  system.hanging_configuration(), np.zeros(2), dt=plan.step)
+    assert_same_run(compiled, python)
+    assert compiled[1]["mode"] == "balance"
+
+
+def test_control_steps_and_substeps_are_those_of_the_python_loop():
+    system = SYSTEMS["acrobot"]
+    compiled, python = both_loops(system, recipe("acrobot", "collocated"), 1.0, *start(system), dt=1e-3,
+                                  control_dt=5e-3, substeps=3)
+    assert_same_run(compiled, python)
+    assert (np.diff(compiled[0].tau[:, 0])[np.arange(1000) % 5 != 4] == 0).all()  # held between control steps
+
+
+SWING_UPS = [("acrobot", "collocated"), ("acrobot", "noncollocated"), ("acrobot", "energy"),
+             ("pendubot", "collocated"), ("gymnast", "collocated"), ("gymnast", "energy"),
+             ("realaigym_acrobot", "energy"), ("realaigym_pendubot", "energy"),
+             ("realaigym_acrobot", "optimized")]
+
+
+@pytest.mark.parametrize(("robot", "method"), SWING_UPS)
+def test_a_whole_compiled_swing_up_has_the_python_loops_outcome(robot, method, plan):
+    system = SYSTEMS[robot]
+    controller = recipe(robot, method, plan)
+    (a, state_a), (b, state_b) = both_loops(system, controller, 20.0, *start(system, 0.01, 0.0))
+    assert state_a["mode"] == state_b["mode"] == "balance"
+    switches_a = np.flatnonzero(a.mode[1:] != a.mode[:-1])
+    switches_b = np.flatnonzero(b.mode[1:] != b.mode[:-1])
+    assert len(switches_a) == len(switches_b)
+    assert np.all(np.abs(switches_a - switches_b) <= 1)  # within one control step
+    assert state_a["saturation_count"] == state_b["saturation_count"]
+    np.testing.assert_allclose(system.wrap(a.q[-1] - b.q[-1]), 0, atol=1e-6)  # the same equilibrium
+    np.testing.assert_allclose(a.v[-1], b.v[-1], atol=1e-6)
+    # rounding differences stay far below the 1e-9 of the first second here (README: how far they grow)
+    assert np.abs(a.q - b.q).max() < 1e-6, f"the runs drift apart by {np.abs(a.q - b.q).max():.3g} rad"
+
+
+def test_batched_runs_equal_single_runs_and_the_python_batch():
+    system = SYSTEMS["acrobot"]
+    controller = recipe("acrobot", "collocated")
+    rng = np.random.default_rng(0)
+    Q0 = system.hanging_configuration() + rng.uniform(-0.1, 0.1, (5, 2))
+    V0 = rng.uniform(-0.2, 0.2, (5, 2))
+    batch = simulate_batch(system, controller, Q0, V0, duration=3.0, record_every=7, threads=2)
+    python = simulate_batch(system, controller, Q0, V0, duration=3.0, record_every=7, method="python")
+    np.testing.assert_allclose(batch.q, python.q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(batch.tau, python.tau, rtol=0, atol=1e-9)
+    assert (batch.balancing == python.balancing).all()
+    np.testing.assert_allclose(batch.t, python.t)
+    for i in (0, 4):
+        single = ua.simulate(system, controller, Q0[i], V0[i], duration=3.0)
+        np.testing.assert_array_equal(batch.q[:, i], single.q[::7][:len(batch.t) - 1].tolist() + [single.q[-1]])
+        np.testing.assert_array_equal(batch.tau[:, i, 0], np.r_[single.tau[::7, 0][:len(batch.t) - 1],
+                                                               single.tau[-1, 0]])
+
+
+def test_the_compiled_batch_runs_controllers_the_python_batch_cannot():
+    system = SYSTEMS["realaigym_pendubot"]
+    controller = recipe("realaigym_pendubot", "energy")
+    with pytest.raises(InputError, match="no batched law"):
+        simulate_batch(system, controller, system.hanging_configuration(), np.zeros(2), duration=0.1,
+                       method="python")
+    batch = simulate_batch(system, controller, np.tile(system.hanging_configuration(), (3, 1)), np.zeros((3, 2)),
+                           duration=5.0, record_every=10)
+    single = ua.simulate(system, controller, system.hanging_configuration(), np.zeros(2), duration=5.0)
+    np.testing.assert_array_equal(batch.q[:, 2], single.q[::10])
+    assert batch.balancing[-1].all()
+
+
+def test_a_non_finite_state_stops_with_the_time_and_the_run():
+    system = SYSTEMS["acrobot"]
+    runaway = CollocatedPFL(system, kp=1e308, kd=0.0)  # an overflowing outer loop
+    with pytest.raises(SimulationError, match=r"non-finite torque \[(-?inf|nan)\] at t = 0 s"):
+        ua.simulate(system, runaway, [0.0, 3.0], [0.0, 0.0], duration=1.0, method="compiled")
+    huge = LQR(system)
+    Q0 = np.array([[-1.5, 0.0], [1e150, 0.0]])
+    with pytest.raises(SimulationError, match=r"run 1 became non-finite at t = "):
+        simulate_batch(system, huge, Q0, np.array([[0.0, 0.0], [0.0, 1e160]]), duration=1.0)
+    with pytest.raises(SimulationError, match=r"the state became non-finite at t = 0.001 s \(last finite state "
+                                              r"at t = 0 s"):
+        ua.simulate(system, huge, [0.0, 0.0], [1e160, 0.0], duration=1.0, method="compiled")
+
+
+def test_a_users_controller_runs_in_the_python_loop():
+    system = SYSTEMS["acrobot"]
+
+    def damping(t, q, v):
+        return [-0.5 * v[1]]
+
+    trajectory = ua.simulate(system, damping, [0.3, 0.0], [0.0, 0.0], duration=0.5)
+    assert trajectory.q.shape == (501, 2)
+    with pytest.raises(InputError, match="no compiled loop"):
+        ua.simulate(system, damping, [0.3, 0.0], [0.0, 0.0], duration=0.5, method="compiled")
+    with pytest.raises(InputError, match="method must be one of"):
+        ua.simulate(system, damping, [0.3, 0.0], [0.0, 0.0], duration=0.5, method="fast")
+
+
+def test_a_subclass_that_changes_the_law_is_not_compiled_silently():
+    system = SYSTEMS["acrobot"]
+
+    class Stiffer(CollocatedPFL):
+        def law(self, t, q, v, M, bias):
+            return 2.0 * super().law(t, q, v, M, bias)
+
+    class Shifted(ArctanReference):
+        def evaluate(self, t, q, v, M):
+            position, velocity, acceleration = super().evaluate(t, q, v, M)
+            return position + 0.1, velocity, acceleration
+
+    stiffer = Stiffer(system)
+    shifted = CollocatedPFL(system, Shifted(system, alpha=1.0))
+    clock = CollocatedPFL(system, TimeReference(lambda t: (np.sin(t), np.cos(t), -np.sin(t)), 1))
+    for controller in (stiffer, shifted, clock):
+        assert controller.program() is None
+        assert compiled_program(controller, system, "auto") is None
+    a = ua.simulate(system, stiffer, [0.1, 0.0], [0.0, 0.0], duration=0.2)
+    b = ua.simulate(system, CollocatedPFL(system), [0.1, 0.0], [0.0, 0.0], duration=0.2)
+    assert not np.allclose(a.tau, b.tau)
+
+
+def test_a_plant_with_dynamics_of_its_own_runs_in_the_python_loop():
+    system = SYSTEMS["acrobot"]
+    plant = Plant(system.model, viscous=0.5, passive=list(system.passive_joints))
+    controller = LQR(plant)
+    assert compiled_program(controller, plant, "auto") is None
+    with pytest.raises(InputError, match="no compiled loop"):
+        ua.simulate(plant, controller, plant.upright_configuration(), np.zeros(2), duration=0.1, method="compiled")
+
+
+def test_a_near_singular_coupling_warns_once_from_the_compiled_loop():
+    system = SYSTEMS["acrobot"]
+    controller = NonCollocatedPFL(system, kp=20.0, kd=8.0, singular_tol=10.0)  # every call is "near-singular"
+    with pytest.warns(UnderactWarning, match="M12 near-singular from t = 0.0000"):
+        ua.simulate(system, controller, [0.1, 0.0], [0.0, 0.0], duration=0.1, method="compiled")
+    assert controller.singular_count == 101
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ua.simulate(system, controller, [0.1, 0.0], [0.0, 0.0], duration=0.1, method="python")
+    assert controller.singular_count == 101
+
+
+def test_a_progress_bar_splits_the_run_without_changing_it():
+    system = SYSTEMS["gymnast"]
+    controller = recipe("gymnast", "collocated")
+    whole = ua.simulate(system, controller, *start(system), duration=2.0, control_dt=0.003, substeps=2)
+    switches = list(controller.switch_times)
+    split = ua.simulate(system, controller, *start(system), duration=2.0, control_dt=0.003, substeps=2,
+                        progress=True)
+    np.testing.assert_array_equal(whole.q, split.q)
+    np.testing.assert_array_equal(whole.tau, split.tau)
+    assert controller.switch_times == switches
