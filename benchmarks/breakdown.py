@@ -1,13 +1,15 @@
 """Where the time goes: ``python benchmarks/breakdown.py [--quick]``.
 
 The benchmark (``underact bench``) times whole calls; this script times the
-pieces of the three rows that miss their targets in the README's
-Performance table, each piece alone and the same way (median per call after
-a warm-up), so the bounds the README states can be rerun:
+pieces of three rows of the README's Performance table, each piece alone
+and the same way (median per call after a warm-up), so the bounds the
+README states can be rerun:
 
 1. an Acrobot ``CollocatedPFL`` call with the arctan reference (53);
-2. one 1 ms step of the single-trajectory swing-up (``swing_up``'s Supervisor);
-3. one 1 ms step of 1,000 batched swing-ups.
+2. one 1 ms step of the single-trajectory swing-up (``swing_up``'s
+   Supervisor) in the Python loop (``method="python"``; the compiled loop
+   runs the whole simulation in one call);
+3. one 1 ms step of 1,000 batched swing-ups in the Python loop.
 
 The pieces of a row need not add up to the whole: the rest ("Python frames
 and bookkeeping") is the whole minus the pieces, and it is where no
@@ -76,7 +78,7 @@ def swing_up_step(calls: int) -> str:
     controller = swing_up(system)
     duration = 1.0 if calls < 1000 else 10.0
     q0 = system.hanging_configuration() + 0.05
-    trajectory = simulate(system, controller, q0, np.zeros(2), duration=duration, dt=1e-3)
+    trajectory = simulate(system, controller, q0, np.zeros(2), duration=duration, dt=1e-3, method="python")
     # a swing-up state half way, where the energy-shaping reference runs
     k = len(trajectory.t) // 2
     q, v, tau = trajectory.q[k].copy(), trajectory.v[k].copy(), trajectory.tau[k].copy()
@@ -88,8 +90,8 @@ def swing_up_step(calls: int) -> str:
     def us(call):
         return median_call_time(call, calls) * 1e6
 
-    wall = median_call_time(lambda: simulate(system, controller, q0, np.zeros(2), duration=duration, dt=1e-3),
-                            calls=1, repeats=3)
+    wall = median_call_time(lambda: simulate(system, controller, q0, np.zeros(2), duration=duration, dt=1e-3,
+                                             method="python"), calls=1, repeats=3)
     whole = wall / round(duration / 1e-3) * 1e6
     pieces = [
         ("controller call (Supervisor, energy-shaping swing-up)", us(lambda: controller(0.0, q, v))),
@@ -100,13 +102,13 @@ def swing_up_step(calls: int) -> str:
          + us(lambda: rk4_combine(q, v, v, v, v, v, v, v, v, 1e-3, *out))),
     ]
     rk4 = us(lambda: rk4_step(system, q, v, tau, 1e-3, stages))
-    title = (f"Single swing-up, per 1 ms step over {duration:g} s (target 0.1 s per 10 s: 10 us a step; "
+    title = (f"Single swing-up, per 1 ms step of the Python loop over {duration:g} s (10 us a step for 0.1 s; "
              f"the RK4 step alone {rk4:.2f} us)")
     return _table(title, ("simulate(...) wall time / steps", whole), pieces, "us")
 
 
 def batched_step(runs: int, calls: int) -> str:
-    """One 1 ms step of ``runs`` batched swing-ups, piece by piece (ms)."""
+    """One 1 ms step of ``runs`` batched swing-ups in the Python loop, piece by piece (ms)."""
     system = load(ACROBOT, gravity=9.8)
     controller = swing_up(system)
     dynamics = BatchDynamics(system)

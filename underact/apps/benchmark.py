@@ -14,6 +14,7 @@ import os
 import platform
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -44,8 +45,8 @@ class Row:
     Attributes
     ----------
     group : str
-        ``"floor"``, ``"latency"``, ``"ratio"``, ``"simulation"``,
-        ``"batch"`` or ``"drake"``.
+        ``"import"``, ``"load"``, ``"floor"``, ``"latency"``, ``"ratio"``,
+        ``"simulation"``, ``"compiled"``, ``"batch"`` or ``"drake"``.
     system : str
         The robot measured (``"acrobot"``, ``"chain8-half"``, ...).
     what : str
@@ -55,8 +56,9 @@ class Row:
     unit : str
         ``"us"``, ``"us/state"``, ``"s"`` or ``"x"`` (a ratio).
     floor : float or None
-        The bare Pinocchio calls (CRBA and nonLinearEffects) timed the same
-        way, in ``unit``.
+        The reference ``value`` is compared with, in ``unit``: the bare
+        Pinocchio calls (CRBA and nonLinearEffects, or one ``aba``) timed
+        the same way, or Drake's measurement in a ``"drake"`` row.
     ratio : float or None
         ``value / floor``.
     """
@@ -162,15 +164,62 @@ def latency_rows(quick: bool) -> list[Row]:
 
 
 def simulation_rows(quick: bool) -> list[Row]:
-    """A 10 s Acrobot swing-up at dt = 1 ms, one trajectory (0.2 s in quick mode)."""
+    """A 10 s Acrobot swing-up at dt = 1 ms, one trajectory (0.2 s in quick
+    mode), in the compiled closed loop (after its first, compiling run) and
+    in the Python loop."""
     system = load(models.path("acrobot"), gravity=9.8)
     controller = swing_up(system)
     duration = 0.2 if quick else 10.0
-    start = time.perf_counter()
-    simulate(system, controller, system.hanging_configuration() + 0.05, np.zeros(2), duration=duration, dt=1e-3)
-    wall = time.perf_counter() - start
-    return [Row("simulation", "acrobot", f"swing-up {duration:g} s at dt = 1 ms, wall time", wall, "s"),
-            Row("simulation", "acrobot", "simulated seconds per wall second", duration / wall, "x")]
+    rows = []
+    for method in ("compiled", "python"):
+        def run():
+            simulate(system, controller, system.hanging_configuration() + 0.05, np.zeros(2), duration=duration,
+                     dt=1e-3, method=method)
+        run()
+        wall = median_call_time(run, calls=1, repeats=3 if quick or method == "python" else 15)
+        rows += [Row("simulation", "acrobot", f"swing-up {duration:g} s at dt = 1 ms, {method} loop, wall time",
+                     wall, "s"),
+                 Row("simulation", "acrobot", f"simulated seconds per wall second, {method} loop", duration / wall,
+                     "x")]
+    return rows
+
+
+def compiled_loop_rows(quick: bool) -> list[Row]:
+    """The compiled loop's cost per 1 ms step on chains of 2 to 32 links
+    (CollocatedPFL on the arctan reference, passive base) against one bare
+    ``pin.aba`` call from Python, and its first-use compile time."""
+    rows = []
+    steps = 100 if quick else 2000
+    for n in CHAIN_SIZES:
+        system = models.planar_chain([1.0] * n, [0.5] * n, passive=[0])
+        controller = CollocatedPFL(system, ArctanReference(system, alpha=1.0), kp=50.0, kd=10.0)
+        q0, v0 = np.full(n, 0.1), np.zeros(n)
+
+        def run():
+            simulate(system, controller, q0, v0, duration=steps * 1e-3, dt=1e-3, method="compiled")
+        run()
+        step = median_call_time(run, calls=1, repeats=3 if quick else 7) / steps
+        qp = system.to_pinocchio(q0).copy()
+        aba = median_call_time(lambda: pin.aba(system.model, system.data, qp, v0, np.zeros(n)), 30 if quick else 3000)
+        rows.append(Row("compiled", f"chain{n}-base", "closed-loop step (law + 4 ABA) / one pin.aba call",
+                        step * 1e6, "us", aba * 1e6, step / aba))
+    return rows + compile_rows(quick)
+
+
+def compile_rows(quick: bool) -> list[Row]:
+    """The first compiled swing-up in a fresh interpreter, with numba's cache
+    empty (compiling) and then filled (loading it), each less the same
+    interpreter's 0.01 s Python-loop run."""
+    code = ("import time, numpy as np, underact as ua; s = ua.load(ua.models.path('acrobot')); "
+            "c = ua.swing_up(s); q = s.hanging_configuration(); "
+            "ua.simulate(s, c, q, np.zeros(2), duration=0.01, method='python'); t = time.perf_counter(); "
+            "ua.simulate(s, c, q, np.zeros(2), duration=0.01, method='compiled'); print(time.perf_counter() - t)")
+    with tempfile.TemporaryDirectory() as cache:
+        environment = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        seconds = [float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                                        env=environment).stdout) for _ in range(2)]
+    return [Row("compiled", "acrobot", "first compiled swing-up, empty cache (compiles)", seconds[0], "s"),
+            Row("compiled", "acrobot", "first compiled swing-up, cache filled (loads)", seconds[1], "s")]
 
 
 def batch_rows(quick: bool) -> list[Row]:
@@ -192,22 +241,38 @@ def batch_rows(quick: bool) -> list[Row]:
         per_batch = median_call_time(call, calls=1, repeats=repeats)
         rows.append(Row("batch", "acrobot", f"{label}, N = {N}", per_batch / N * 1e6, "us/state"))
     runs, duration = (5, 0.1) if quick else (1000, 10.0)
-    Q0 = system.hanging_configuration() + rng.uniform(-0.1, 0.1, (runs, 2))
-    start = time.perf_counter()
-    simulate_batch(system, swing_up(system), Q0, np.zeros((runs, 2)), duration=duration, dt=1e-3, record_every=100)
-    wall = time.perf_counter() - start
-    rows.append(Row("batch", "acrobot", f"closed-loop swing-up, {runs} runs x {duration:g} s, wall time", wall, "s"))
-    rows.append(Row("batch", "acrobot", "closed-loop simulated seconds per wall second (all runs)",
-                    runs * duration / wall, "x"))
+    for method in ("compiled", "python"):
+        wall = batched_swing_ups(system, runs, duration, method)
+        rows.append(Row("batch", "acrobot", f"closed-loop swing-up, {runs} runs x {duration:g} s, {method} loop, "
+                        "wall time", wall, "s"))
+        rows.append(Row("batch", "acrobot", f"closed-loop simulated seconds per wall second, {method} loop",
+                        runs * duration / wall, "x"))
     return rows
 
 
+def batched_swing_ups(system: System, runs: int, duration: float, method: str) -> float:
+    """Wall time (s) of ``runs`` recipe swing-ups from near hanging rest in
+    one :func:`simulate_batch` (after a short run that compiles)."""
+    rng = np.random.default_rng(1)
+    Q0 = system.hanging_configuration() + rng.uniform(-0.1, 0.1, (runs, 2))
+    controller = swing_up(system)
+    simulate_batch(system, controller, Q0[:2], np.zeros((2, 2)), duration=0.01, method=method)
+    start = time.perf_counter()
+    simulate_batch(system, controller, Q0, np.zeros((runs, 2)), duration=duration, dt=1e-3, record_every=100,
+                   method=method)
+    return time.perf_counter() - start
+
+
 def drake_rows(quick: bool) -> list[Row]:
-    """Drake's AcrobotSpongController and Simulator, when pydrake is importable.
+    """Drake's AcrobotSpongController and Simulator beside underact's recipe
+    (``swing_up``) in the same run, when pydrake is importable: the
+    controller called from Python, one 10 s swing-up, and 1,000 of them
+    (Drake one by one, underact's batch), with underact / Drake as ratios.
 
     Drake's acrobot is its own model (Spong's 1995 parameters, theta1 = 0
-    hanging) and its Simulator integrates with error-controlled RK3, so the
-    wall times compare two complete swing-up pipelines, not one integrator.
+    hanging) and its Simulator integrates with error-controlled RK3, taking
+    far fewer steps than underact's fixed 1 ms RK4, so the wall times
+    compare two complete swing-up pipelines, not one integrator.
     """
     try:
         from pydrake.examples import AcrobotPlant, AcrobotSpongController
@@ -222,21 +287,40 @@ def drake_rows(quick: bool) -> list[Row]:
     builder.Connect(controller.get_output_port(0), plant.get_input_port(0))
     diagram = builder.Build()
     context = controller.CreateDefaultContext()
-    controller.get_input_port(0).FixValue(context, [0.1, 0.2, 0.0, 0.0])
-    output = controller.AllocateOutput()
-    per_call = median_call_time(lambda: controller.CalcOutput(context, output), 30 if quick else 3000)
+    state, torque = controller.get_input_port(0), controller.get_output_port(0)
+    calls = 30 if quick else 3000
+    # a call from Python at a new state: set the input, evaluate the output
+    drake_call = median_call_time(lambda: (state.FixValue(context, [0.1, 0.2, 0.0, 0.0]), torque.Eval(context)),
+                                  calls)
+
+    def drake_swing_ups(runs: int) -> float:
+        start = time.perf_counter()
+        for offset in np.random.default_rng(2).uniform(-0.1, 0.1, runs):
+            simulator = Simulator(diagram)
+            plant_context = diagram.GetMutableSubsystemContext(plant, simulator.get_mutable_context())
+            plant_context.SetContinuousState([offset, 0.0, 0.0, 0.0])
+            simulator.Initialize()
+            simulator.AdvanceTo(10.0)
+        return time.perf_counter() - start
+
     runs = 5 if quick else 1000
-    rng = np.random.default_rng(2)
-    start = time.perf_counter()
-    for offset in rng.uniform(-0.1, 0.1, runs):
-        simulator = Simulator(diagram)
-        plant_context = diagram.GetMutableSubsystemContext(plant, simulator.get_mutable_context())
-        plant_context.SetContinuousState([offset, 0.0, 0.0, 0.0])
-        simulator.Initialize()
-        simulator.AdvanceTo(10.0)
-    wall = time.perf_counter() - start
-    return [Row("drake", "acrobot", "AcrobotSpongController per call (Python bindings)", per_call * 1e6, "us"),
-            Row("drake", "acrobot", f"Simulator swing-up, {runs} runs x 10 s one by one, wall time", wall, "s")]
+    drake_one = median_call_time(lambda: drake_swing_ups(1), calls=1, repeats=3 if quick else 15)
+    drake_many = drake_swing_ups(runs)
+    system = load(models.path("acrobot"), gravity=9.8)
+    recipe = swing_up(system)
+    q, v = np.array([0.1, 0.2]), np.zeros(2)
+    ours_call = median_call_time(lambda: recipe(0.0, q, v), calls)
+    q0 = system.hanging_configuration() + 0.05
+
+    def one_swing_up():
+        simulate(system, recipe, q0, np.zeros(2), duration=10.0, dt=1e-3)
+    one_swing_up()
+    ours_one = median_call_time(one_swing_up, calls=1, repeats=3 if quick else 15)
+    ours_many = batched_swing_ups(system, runs, 10.0, "compiled")
+    pairs = (("recipe controller, one call from Python", ours_call * 1e6, drake_call * 1e6, "us"),
+             ("one 10 s swing-up, wall time", ours_one, drake_one, "s"),
+             (f"{runs} x 10 s swing-ups (underact batched, Drake one by one), wall time", ours_many, drake_many, "s"))
+    return [Row("drake", "acrobot", what, ours, unit, drake, ours / drake) for what, ours, drake, unit in pairs]
 
 
 def import_rows(quick: bool) -> list[Row]:
@@ -283,7 +367,7 @@ def run_benchmarks(quick: bool = False) -> dict:
         (each a :class:`Row` as a dict).
     """
     rows = (import_rows(quick) + long_chain_rows(quick) + latency_rows(quick) + simulation_rows(quick)
-            + batch_rows(quick) + drake_rows(quick))
+            + compiled_loop_rows(quick) + batch_rows(quick) + drake_rows(quick))
     return {"machine": machine_description(), "quick": quick, "rows": [asdict(r) for r in rows]}
 
 
@@ -300,7 +384,7 @@ def format_table(result: dict) -> str:
     str
         One line per row: group, system, what, value, unit, floor, ratio.
     """
-    lines = [f"{'group':<11}{'system':<16}{'what':<58}{'value':>12} {'unit':<9}{'floor':>9}{'ratio':>8}"]
+    lines = [f"{'group':<11}{'system':<16}{'what':<58}{'value':>12} {'unit':<9}{'ref':>9}{'ratio':>8}"]
     for r in result["rows"]:
         floor = f"{r['floor']:.2f}" if r["floor"] is not None else ""
         ratio = f"{r['ratio']:.2f}" if r["ratio"] is not None else ""
