@@ -51,9 +51,14 @@ def test_the_scan_needs_the_second_to_last_logged_sample_up(acrobot):
 
 
 def test_the_scorer_reproduces_the_old_pendubot_recipe_from_the_issue():
-    """The issue measured the collocated recipe at 0.110 on the pendubot."""
+    """The issue measured the collocated recipe at 0.110 on the pendubot,
+    with the gains it had then (the Acrobot-like set, reach 1.5 rad)."""
     system = ua.load(ua.models.path("realaigym_pendubot"))
-    controller = ua.swing_up(system, method="collocated", torque_limit=6.0, handover="switch")
+    w0 = ua.model.scales.natural_frequency(system)
+    lqr = ua.LQR(system, R=10.0 * np.eye(1) / ua.model.scales.torque_scale(system) ** 2, torque_limit=6.0)
+    threshold = 1.5**2 / np.max(np.diag(np.linalg.inv(lqr.S))[:2])
+    controller = ua.swing_up(system, method="collocated", torque_limit=6.0, handover="switch", alpha=1.25,
+                             energy_gain=12.0, kp=(2.5 * w0) ** 2, kd=2 * 0.8 * 2.5 * w0, threshold=threshold)
     trajectory = ua.simulate(system, controller, np.zeros(2), np.zeros(2), duration=10.0, dt=0.002)
     score = ua.realaigym_score(system, trajectory)
     assert score.score == pytest.approx(0.110, abs=0.001) and score.swing_up_time == pytest.approx(4.37, abs=0.01)

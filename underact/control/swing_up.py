@@ -47,12 +47,36 @@ COLLOCATED_ENERGY_GAIN = 12.0
 #: the swing (about w0), so a stroke is over before the swing turns back,
 #: and slow enough not to ring.
 COLLOCATED_BANDWIDTH, COLLOCATED_DAMPING = 2.5, 0.8
+#: The constants above are the passive-base (Acrobot-like) set. With the
+#: passive joint above an actuated base (Pendubot-like), another set in the
+#: same units (alpha rad, energy_gain, bandwidth w0, damping ratio, reach
+#: rad): smaller strokes, half the energy gain, a stiffer loop (3.5 w0).
+#: Chosen from a grid of 144 sets run on the paper's Pendubot under 20 to
+#: 60 N m and no limit (20 s, dt 1 and 2 ms): it balances from hanging rest
+#: in 13-16 s under every limit from 20 N m (about the 19.6 N m that holds
+#: link 1 level; 15 N m fails) to none, and 9 of 10 one-gain +-10 % changes
+#: still do at 20 N m. The passive-base set balanced it only at 30 and
+#: 52-60 N m and without a limit; it stays for the Acrobots and the gymnast,
+#: which the active-base set does not swing up.
+COLLOCATED_GAINS = {
+    "passive-base": dict(alpha=COLLOCATED_ALPHA, energy_gain=COLLOCATED_ENERGY_GAIN,
+                         bandwidth=COLLOCATED_BANDWIDTH, damping=COLLOCATED_DAMPING, reach=1.5),
+    "active-base": dict(alpha=1.0, energy_gain=6.0, bandwidth=3.5, damping=0.8, reach=1.0),
+}
 #: Non-collocated: largest move of the passive set point (rad) and gain on
 #: the zero-dynamics energy deficit (HomoclinicReference).
-NONCOLLOCATED_ALPHA, NONCOLLOCATED_ENERGY_GAIN = 0.6, 3.0
-#: Outer loop (56) at w0 (zeta 0.7): link 1 rises in about one natural
-#: period, and the zero dynamics (57) keep the time to be steered.
-NONCOLLOCATED_BANDWIDTH, NONCOLLOCATED_DAMPING = 1.0, 0.7
+NONCOLLOCATED_ALPHA, NONCOLLOCATED_ENERGY_GAIN = 0.6, 1.0
+#: Outer loop (56) at 1.8 w0 (zeta 0.7): link 1 rises in about half a
+#: natural period and lands the zero dynamics (57) on their homoclinic orbit
+#: in one shot. That matters under a torque limit: riding the orbit with
+#: link 1 held up takes up to 21.5 N m on the RealAIGym Acrobot (15.4 N m on
+#: the paper's), so under 6 N m the steering saturates and cannot correct a
+#: miss. At 1.0 w0 (energy gain 3) the rise missed and the elbow kept
+#: turning over under 6 N m; at 1.8 w0 it swings up in 0.93-0.99 s from rest
+#: and from five starts 0.01-0.05 rad off, and +-10 % on alpha, energy gain
+#: or bandwidth keep it. The damping ratio is a narrow ridge under 6 N m:
+#: 0.68-0.72 swings up, 0.63 and 0.77 do not.
+NONCOLLOCATED_BANDWIDTH, NONCOLLOCATED_DAMPING = 1.8, 0.7
 
 #: PFL tracking of a plan: the outer loop (15) at 6 w0, well above the
 #: plan's own motion (about w0), damping as the collocated swing-up's.
@@ -213,12 +237,14 @@ def swing_up(
         )
     w0 = natural_frequency(system)
     if method == "collocated":
+        _check_coast_damping(system, balance.goal, method)
         swing = _collocated(system, balance.goal, w0, limit, gains)
     elif method == "noncollocated":
         swing = _noncollocated(system, balance.goal, w0, limit, gains)
     else:
         swing = _energy(system, balance.goal, limit, gains)
-    reach = _energy_defaults(system)["reach"] if method == "energy" else REACH
+    reach = {"energy": _energy_defaults(system)["reach"],
+             "collocated": _collocated_defaults(system)["reach"]}.get(method, REACH)
     threshold = gains.get("threshold", _default_threshold(balance, reach))
     exit_threshold = gains.get("exit_threshold", EXIT_RATIO * threshold)
     return Supervisor(swing, balance, threshold=threshold, exit_threshold=exit_threshold, handover=handover,
@@ -247,13 +273,18 @@ def _optimized(system: System, goal, limit, plan, tracking: str, gains: dict) ->
                       exit_threshold=gains.get("exit_threshold", EXIT_RATIO * threshold), earliest=plan.duration)
 
 
+def _collocated_defaults(system: System) -> dict:
+    return COLLOCATED_GAINS["passive-base" if passive_at_base(system) else "active-base"]
+
+
 def _collocated(system, goal, w0, limit, gains) -> CollocatedPFL:
+    defaults = _collocated_defaults(system)
     reference = EnergyShapingReference(
-        system, alpha=gains.get("alpha", COLLOCATED_ALPHA), goal=goal,
-        gain=gains.get("energy_gain", COLLOCATED_ENERGY_GAIN), nudge=gains.get("nudge", 0.05))
-    bandwidth = COLLOCATED_BANDWIDTH * w0
+        system, alpha=gains.get("alpha", defaults["alpha"]), goal=goal,
+        gain=gains.get("energy_gain", defaults["energy_gain"]), nudge=gains.get("nudge", 0.05))
+    bandwidth = defaults["bandwidth"] * w0
     kp = gains.get("kp", bandwidth**2)
-    kd = gains.get("kd", 2 * COLLOCATED_DAMPING * bandwidth)
+    kd = gains.get("kd", 2 * defaults["damping"] * bandwidth)
     return CollocatedPFL(system, reference, kp=kp, kd=kd, outer_loop="realizable", torque_limit=limit)
 
 
@@ -313,15 +344,25 @@ def _check_coast(system: System, goal: np.ndarray, limit) -> None:
                 f"{system.source}: the energy method ends on the goal's homoclinic orbit with the active joints "
                 f"held at the goal, which takes |tau| up to {np.round(needed, 3).tolist()} N m, above the limit "
                 f"{limit.tolist()}; it needs at least that much")
-    if np.any(system.damping[system.passive_index] > 0):
-        lost = coast_dissipation(system, goal)
-        rise = system.potential_energy(goal) - system.potential_energy(system.hanging_configuration())
-        if lost > MAX_COAST_DISSIPATION * rise:
-            raise InputError(
-                f"{system.source}: the energy method ends coasting up the goal's homoclinic orbit with the active "
-                f"joints held, but the passive joints' damping {system.damping[system.passive_index].tolist()} "
-                f"N m s/rad takes {lost:.3g} J of the {rise:.3g} J rise there ({100 * lost / rise:.0f} %, more than "
-                f"{100 * MAX_COAST_DISSIPATION:.0f} %); it would need a law that keeps pumping during the rise")
+    _check_coast_damping(system, goal, "energy")
+
+
+def _check_coast_damping(system: System, goal: np.ndarray, method: str) -> None:
+    """Refuse passive damping that eats the final coast's rise: the energy
+    method and the collocated one (whose strokes stop as the locked energy
+    reaches the goal's) both end coasting up with the active joints held."""
+    if system.n_passive != 1 or not np.any(system.damping[system.passive_index] > 0):
+        return
+    lost = coast_dissipation(system, goal)
+    rise = system.potential_energy(goal) - system.potential_energy(system.hanging_configuration())
+    if lost > MAX_COAST_DISSIPATION * rise:
+        raise InputError(
+            f"{system.source}: the {method} method ends coasting up the goal's homoclinic orbit with the active "
+            f"joints held, but the passive joints' damping {system.damping[system.passive_index].tolist()} "
+            f"N m s/rad takes {lost:.3g} J of the {rise:.3g} J rise there ({100 * lost / rise:.0f} %, more than "
+            f"{100 * MAX_COAST_DISSIPATION:.0f} %); it would need a law that keeps pumping during the rise. "
+            "method='optimized' does not coast (its plan lands on the upright; tracking='pfl' follows it with "
+            "collocated PFL)")
 
 
 def _require_passive_base(system: System) -> None:
