@@ -97,3 +97,13 @@ def test_heavy_passive_damping_is_refused_before_simulating(robots, method):
 def test_the_noncollocated_recipe_refuses_the_realaigym_pendubot(robots):
     with pytest.raises(InputError, match="needs the passive joint at the base"):
         ua.swing_up(robots["realaigym_pendubot"], "noncollocated", torque_limit=6.0)
+
+
+def test_the_recipe_takes_the_urdfs_effort_limit_when_the_file_gives_one(robots):
+    assert robots["realaigym_acrobot"].effort_limit().tolist() == [6.0]
+    controller = ua.swing_up(robots["realaigym_acrobot"], "energy")
+    assert controller.swing_up.torque_limit.tolist() == controller.balance.torque_limit.tolist() == [6.0]
+    for name in ("acrobot", "double_pendulum"):  # no <limit effort>, and example-robot-data's 0: not given
+        assert robots[name].effort_limit() is None
+    assert ua.swing_up(robots["acrobot"], "collocated").swing_up.torque_limit is None
+    assert ua.swing_up(robots["acrobot"], "collocated", torque_limit=20.0).swing_up.torque_limit.tolist() == [20.0]

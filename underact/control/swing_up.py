@@ -172,10 +172,12 @@ def swing_up(
     method
         ``"collocated"`` or ``"noncollocated"``.
     torque_limit
-        Saturation per active joint, respected by both phases (a limit
+        Saturation per active joint (N m), respected by both phases (a limit
         slows the pumping and shrinks the region LQR recovers from: if the
         hand-over fails, balance gives up past ``exit_threshold`` and the
-        swing-up tries again).
+        swing-up tries again). Default: the URDF's effort limits
+        (:meth:`~underact.System.effort_limit`) when the file gives one for
+        every active joint, else none.
     goal
         Balance configuration (default: ``system.upright_configuration()``).
     plan
@@ -215,7 +217,7 @@ def swing_up(
         raise InputError(f"method must be one of {METHODS}, got {method!r}")
     if tracking not in TRACKERS:
         raise InputError(f"tracking must be one of {TRACKERS}, got {tracking!r}")
-    limit = as_torque_limit(torque_limit, system)
+    limit = as_torque_limit(system.effort_limit() if torque_limit is None else torque_limit, system)
     if method == "optimized":
         return _optimized(system, goal, limit, plan, tracking, gains)
     if method == "energy":

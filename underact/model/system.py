@@ -519,6 +519,20 @@ class System:
             full[self.blocks.q2] = tau  # the passive entries stay zero
         return pin.aba(self.model, self.data, q_pin, v, full)
 
+    def effort_limit(self) -> np.ndarray | None:
+        """The URDF's effort limits of the active joints, when every one is
+        given: positive and finite (example-robot-data writes 0, and a file
+        without ``<limit effort>`` gives infinity: both mean "not given").
+
+        Returns
+        -------
+        numpy.ndarray or None
+            The limits (m,) (N m, or N), ordered as ``active_joints``, or None.
+        """
+        model = self.model
+        effort = np.array([model.effortLimit[model.idx_vs[model.getJointId(name)]] for name in self.active_joints])
+        return effort if np.all(np.isfinite(effort) & (effort > 0)) else None
+
     def rigid_body(self) -> RigidBody:
         """The model's arrays for the compiled rigid-body kernels (the closed
         loop of :func:`~underact.simulate`), read from the Pinocchio model

@@ -148,11 +148,10 @@ def plan_swing_up(system: System, torque_limit=None, duration: float | None = No
 
 def _limit(system: System, torque_limit) -> np.ndarray:
     if torque_limit is None:
-        effort = np.array([system.model.effortLimit[system.model.idx_vs[system.model.getJointId(name)]]
-                           for name in system.active_joints])
-        if not np.all(np.isfinite(effort) & (effort > 0)):
-            raise InputError(f"{system.source}: give torque_limit= (the URDF's effort limits of the active joints "
-                             f"{list(system.active_joints)} are {effort.tolist()})")
+        effort = system.effort_limit()
+        if effort is None:
+            raise InputError(f"{system.source}: give torque_limit= (the URDF gives no effort limit, positive and "
+                             f"finite, for every active joint {list(system.active_joints)})")
         return effort
     limit = np.broadcast_to(np.asarray(torque_limit, dtype=float), (system.n_active,)).copy()
     if not np.all(np.isfinite(limit) & (limit > 0)):
