@@ -102,6 +102,12 @@ def build_parser() -> argparse.ArgumentParser:
     gym.add_argument("--quick", action="store_true", help="2 s runs instead of 10 (a smoke test: nothing swings up)")
     gym.add_argument("--json", metavar="PATH", help="also write the entries as JSON")
     gym.add_argument("--figures", metavar="DIR", help="write each run's time-history figure into DIR")
+    gym.add_argument("--robustness", action="store_true",
+                     help="run the robustness leaderboard's protocol instead (722 runs per robot and entry; "
+                          "--quick: 20)")
+    gym.add_argument("--journal", metavar="PATH", help="with --robustness: journal finished runs in PATH (JSON "
+                     "lines) and resume from it")
+    _add_executor_arguments(gym)
     gym.set_defaults(run=run_realaigym)
     return parser
 
@@ -213,17 +219,37 @@ def _check_outputs(args) -> None:
 
 def run_realaigym(args) -> int:
     from .._files import write_json
+    from ..studies.realaigym import ESTIMATED
     from .realaigym import METHODS, as_json, format_leaderboard, run_leaderboard
 
     _check_outputs(args)
-    unknown = set(args.methods or ()) - set(METHODS)
+    known = {**METHODS, **ESTIMATED} if args.robustness else METHODS
+    unknown = set(args.methods or ()) - set(known)
     if unknown:
-        raise InputError(f"unknown entries {sorted(unknown)}; known: {', '.join(METHODS)}")
+        raise InputError(f"unknown entries {sorted(unknown)}; known: {', '.join(known)}")
     robots = ("acrobot", "pendubot") if args.robot == "both" else (args.robot,)
+    if args.robustness:
+        return _realaigym_robustness(args, robots)
     entries = run_leaderboard(robots, args.methods, duration=2.0 if args.quick else 10.0, figures=args.figures)
     print(format_leaderboard(entries))
     if args.json:
         print(f"json: {write_json(args.json, as_json(entries))}")
+    return 0
+
+
+def _realaigym_robustness(args, robots) -> int:
+    from .._files import write_json
+    from ..studies import realaigym
+    from ..studies.executors import executor_from
+    from .benchmark import machine_description
+    from .realaigym import format_robustness
+
+    with executor_from(args.workers, args.scheduler, preload=(realaigym.__name__,)) as executor:
+        table = realaigym.robustness(robots, args.methods, quick=args.quick, executor=executor, out=args.journal)
+    print(format_robustness(table, args.quick))
+    if args.json:
+        result = {"machine": machine_description(), "quick": args.quick, "robustness": table}
+        print(f"json: {write_json(args.json, result)}")
     return 0
 
 
@@ -273,6 +299,10 @@ def _add_scale_out_arguments(parser: argparse.ArgumentParser) -> None:
                         help="saturate every active joint at TAU N m (default: none)")
     parser.add_argument("--gains", metavar="PATH", help="start from gains saved by 'underact tune'")
     parser.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run (default: 20)")
+    _add_executor_arguments(parser)
+
+
+def _add_executor_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: one per core)")
     parser.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster, e.g. tcp://host:8786")
 

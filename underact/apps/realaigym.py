@@ -24,11 +24,9 @@ from ..model import models
 from ..model.system import System, load
 from ..simulation.metrics import realaigym_score
 from ..simulation.simulate import simulate
+from ..studies.realaigym import CATEGORY_ORDER, DT, DURATION, METHODS, PUBLISHED_ROBUSTNESS, TORQUE_LIMIT
 
-__all__ = ["PUBLISHED", "METHODS", "Entry", "run_leaderboard", "format_leaderboard"]
-
-#: The protocol.
-DT, DURATION, TORQUE_LIMIT = 0.002, 10.0, 6.0
+__all__ = ["PUBLISHED", "METHODS", "Entry", "run_leaderboard", "format_leaderboard", "format_robustness"]
 
 #: Published v2 rows (score, swing-up time s, energy J, torque cost, smoothness,
 #: velocity cost), from real_ai_gym_leaderboard's leaderboards/*_v2.csv.
@@ -50,16 +48,6 @@ PUBLISHED = {
         "iLQR MPC": (0.353, 4.12, 9.91, 1.77, 0.083, 211.98),
     },
 }
-
-#: underact's entries: label -> swing_up arguments.
-METHODS = {
-    "collocated": dict(method="collocated"),
-    "noncollocated": dict(method="noncollocated"),
-    "energy (collocated)": dict(method="energy"),
-    "optimized (TVLQR)": dict(method="optimized", tracking="tvlqr"),
-    "optimized (PFL tracking)": dict(method="optimized", tracking="pfl"),
-}
-
 
 @dataclass
 class Entry:
@@ -212,3 +200,35 @@ def as_json(entries: list[Entry]) -> list[dict]:
     """
     return [{key: (None if isinstance(value, float) and np.isnan(value) else value)
              for key, value in asdict(entry).items()} for entry in entries]
+
+
+def format_robustness(table: dict, quick: bool = False) -> str:
+    """One table per robot of the robustness protocol's category scores (%)
+    and overall score, underact's entries among the published ones.
+
+    Parameters
+    ----------
+    table
+        What :func:`underact.studies.realaigym.robustness` returned.
+    quick
+        Whether it ran the quick protocol (said in the title).
+
+    Returns
+    -------
+    str
+        The tables.
+    """
+    names = ("model", "vel noise", "tau noise", "response", "delay", "pushes")
+    lines = []
+    for robot, entries in table.items():
+        rows = [(float(np.mean(values)), f"{name} (published)", values)
+                for name, values in PUBLISHED_ROBUSTNESS[robot].items()]
+        rows += [(scores["overall"], f"underact {method}", [scores[c] for c in CATEGORY_ORDER])
+                 for method, scores in entries.items()]
+        runs = "the quick protocol: 20 runs per entry" if quick else "722 runs per entry"
+        lines.append(f"RealAIGym {robot} robustness (v2, {runs}, 6 N m, 10 s at 2 ms)")
+        lines.append(f"  {'entry':<40}" + "".join(f"{name:>10}" for name in names) + f"{'overall':>9}")
+        for overall, name, values in sorted(rows, key=lambda row: -row[0]):
+            lines.append(f"  {name:<40}" + "".join(f"{100 * value:>9.1f}%" for value in values) + f"{overall:>9.3f}")
+        lines.append("")
+    return "\n".join(lines).rstrip()

@@ -5,6 +5,7 @@ outer loops; and the swing-up recipe that assembles them."""
 from .base import Controller
 from .collocated import CollocatedPFL
 from .energy_pfl import EnergyPFL
+from .estimation import DelayCompensator, StateEstimator
 from .lqr import LQR
 from .noncollocated import NonCollocatedPFL
 from .references import (
@@ -19,6 +20,7 @@ from .references import (
 from .supervisor import Supervisor
 from .swing_up import swing_up
 from .tvlqr import TVLQR
+from .wrapper import ControllerWrapper
 
 __all__ = [
     "Controller",
@@ -36,4 +38,7 @@ __all__ = [
     "PlanReference",
     "TVLQR",
     "swing_up",
+    "StateEstimator",
+    "DelayCompensator",
+    "ControllerWrapper",
 ]

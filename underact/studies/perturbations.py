@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ..control.wrapper import ControllerWrapper
 from ..exceptions import InputError
 from ..model.scales import natural_frequency, torque_scale
 from ..model.system import System
@@ -32,9 +33,11 @@ __all__ = [
     "Perturbation",
     "VelocityNoise",
     "TorqueNoise",
+    "TorqueResponse",
     "ActuatorLag",
     "MeasurementDelay",
     "TorquePulses",
+    "GaussianPushes",
 ]
 
 @dataclass(frozen=True)
@@ -136,34 +139,7 @@ class Plant(System):
 # -- signal wrappers ----------------------------------------------------------
 
 
-class _Wrapper:
-    """A controller seen through a signal effect; reports the inner mode and
-    saturation count so simulations record them as usual."""
-
-    def __init__(self, inner) -> None:
-        self.inner = inner
-
-    @property
-    def mode(self) -> str:
-        return getattr(self.inner, "mode", "")
-
-    @property
-    def saturation_count(self) -> int:
-        return getattr(self.inner, "saturation_count", 0)
-
-    def reset(self) -> None:
-        if hasattr(self.inner, "reset"):
-            self.inner.reset()
-        self.restart()
-
-    def restart(self) -> None:
-        """Reset the wrapper's own state (none by default)."""
-
-    def __repr__(self) -> str:
-        return f"{type(self).__name__}({self.inner!r})"
-
-
-class _Seeded(_Wrapper):
+class _Seeded(ControllerWrapper):
     """A wrapper that draws Gaussian noise, restarted from its seed on reset."""
 
     def __init__(self, inner, sigma: float, seed: np.random.SeedSequence) -> None:
@@ -184,14 +160,46 @@ class VelocityNoise(_Seeded):
 
 
 class TorqueNoise(_Seeded):
-    """The plant receives the commanded torque plus ``N(0, sigma^2)``."""
+    """The plant receives the commanded torque plus ``N(0, sigma^2)``,
+    clipped to ``limit`` (m,) when one is given (the actuator's own limit,
+    as in RealAIGym's protocol: noise first, then the clip)."""
+
+    def __init__(self, inner, sigma: float, seed: np.random.SeedSequence, limit=None) -> None:
+        super().__init__(inner, sigma, seed)
+        self.limit = None if limit is None else np.asarray(limit, dtype=float)
 
     def __call__(self, t, q, v):
         tau = np.asarray(self.inner(t, q, v), dtype=float)
-        return tau + self.sigma * self.rng.standard_normal(tau.shape)
+        tau = tau + self.sigma * self.rng.standard_normal(tau.shape)
+        return tau if self.limit is None else np.clip(tau, -self.limit, self.limit)
 
 
-class ActuatorLag(_Wrapper):
+class TorqueResponse(ControllerWrapper):
+    """An actuator that moves a fraction ``gain`` of the way from the torque
+    it applied last to the command at each control step (RealAIGym's torque
+    response): ``applied = last + gain (command - last)``, ``last`` = 0 at
+    the start, clipped to ``limit`` (m,) when given. ``gain`` < 1 lags, > 1
+    overshoots; unlike :class:`ActuatorLag` the response is per control
+    step, not per second."""
+
+    def __init__(self, inner, gain: float, limit=None) -> None:
+        super().__init__(inner)
+        self.gain = float(gain)
+        self.limit = None if limit is None else np.asarray(limit, dtype=float)
+        self.restart()
+
+    def restart(self) -> None:
+        self.applied: np.ndarray | None = None
+
+    def __call__(self, t, q, v):
+        command = np.asarray(self.inner(t, q, v), dtype=float)
+        last = np.zeros_like(command) if self.applied is None else self.applied
+        applied = last + self.gain * (command - last)
+        self.applied = applied if self.limit is None else np.clip(applied, -self.limit, self.limit)
+        return self.applied.copy()
+
+
+class ActuatorLag(ControllerWrapper):
     """First-order actuator: the applied torque follows the command with time
     constant ``time_constant``, starting from zero (exact at each control
     sample for a command held since the previous one)."""
@@ -216,7 +224,7 @@ class ActuatorLag(_Wrapper):
         return self.applied.copy()
 
 
-class MeasurementDelay(_Wrapper):
+class MeasurementDelay(ControllerWrapper):
     """The controller sees the state of ``delay`` seconds ago (the initial
     state until then)."""
 
@@ -239,7 +247,7 @@ class MeasurementDelay(_Wrapper):
         return self.inner(t, q_seen, v_seen)
 
 
-class TorquePulses(_Wrapper):
+class TorquePulses(ControllerWrapper):
     """Rectangular generalized-force pulses on the plant's joints: pulse i acts
     from ``times[i]`` for ``width`` seconds with force ``forces[i]`` (n,)."""
 
@@ -257,6 +265,33 @@ class TorquePulses(_Wrapper):
         active = (self.times <= t) & (t < self.times + self.width)
         self.plant.external[:] = self.forces[active].sum(axis=0)
         return self.inner(t, q, v)
+
+
+class GaussianPushes(ControllerWrapper):
+    """Gaussian torque pulses added to the active joints' torque after
+    everything else (RealAIGym's pushes: they may exceed the limit): joint i
+    of the active ones gets ``sum_k a_ik exp(-(t - mu_ik)^2 / (2 s_ik^2))``.
+
+    Parameters
+    ----------
+    inner
+        The controller.
+    centres, widths, amplitudes
+        (m, k) arrays: each active joint's pulse centres (s), widths (s)
+        and amplitudes (N m).
+    """
+
+    def __init__(self, inner, centres, widths, amplitudes) -> None:
+        super().__init__(inner)
+        self.centres, self.widths, self.amplitudes = (np.atleast_2d(np.asarray(x, dtype=float))
+                                                      for x in (centres, widths, amplitudes))
+
+    def push(self, t: float) -> np.ndarray:
+        """The pulses' torque (m,) at time ``t``."""
+        return np.sum(self.amplitudes * np.exp(-(t - self.centres) ** 2 / (2.0 * self.widths**2)), axis=1)
+
+    def __call__(self, t, q, v):
+        return np.asarray(self.inner(t, q, v), dtype=float) + self.push(t)
 
 
 @dataclass(frozen=True)
