@@ -251,3 +251,11 @@ def test_the_robustness_benchmark_quick_mode_writes_every_category(tmp_path):
     scores = result["robustness"]["acrobot"]["energy (collocated)"]
     assert set(scores) == {*protocol.CATEGORY_ORDER, "overall"}
     assert "History SAC" in done.stdout and "overall" in done.stdout
+
+
+def test_a_method_that_refuses_the_robot_is_reported_without_running():
+    from underact.studies.executors import SerialExecutor
+
+    table = protocol.robustness(("pendubot",), ["noncollocated"], quick=True, executor=SerialExecutor(),
+                                progress=False)
+    assert "passive joint at the base" in table["pendubot"]["noncollocated"]["refused"]

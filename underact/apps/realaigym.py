@@ -171,19 +171,25 @@ def format_leaderboard(entries: list[Entry]) -> str:
                 rows.append((e.score, f"underact {e.method}", e.swing_up_time if e.success else None, e.energy,
                              e.torque_cost, e.smoothness, e.velocity_cost, f"{e.peak_torque:.2f}",
                              "" if np.isnan(e.handover_step) else f"{e.handover_step:.3f}"))
+        width = _label_width(row[1] for row in rows)
         lines.append(f"RealAIGym {robot} (v2, 6 N m, 10 s, RK4 at 2 ms)")
-        lines.append(f"  {'entry':<36}{'score':>7}{'t up':>7}{'E [J]':>8}{'tau cost':>9}{'smooth':>8}{'vel':>9}"
+        lines.append(f"  {'entry':<{width}}{'score':>7}{'t up':>7}{'E [J]':>8}{'tau cost':>9}{'smooth':>8}{'vel':>9}"
                      f"{'peak':>7}{'step':>7}")
         for score, name, *terms, peak, step in sorted(rows, key=lambda row: -row[0]):
             if name.startswith("underact") and score < 0:
-                lines.append(f"  {name:<36}{'-':>7}  {step}")
+                lines.append(f"  {name:<{width}}{'-':>7}  {step}")
                 continue
             t_up, energy, cost, smooth, vel = terms
             up = "-" if t_up is None else f"{t_up:.2f}"
-            lines.append(f"  {name:<36}{score:>7.3f}{up:>7}{energy:>8.2f}{cost:>9.2f}{smooth:>8.3f}{vel:>9.1f}"
+            lines.append(f"  {name:<{width}}{score:>7.3f}{up:>7}{energy:>8.2f}{cost:>9.2f}{smooth:>8.3f}{vel:>9.1f}"
                          f"{peak:>7}{step:>7}")
         lines.append("")
     return "\n".join(lines).rstrip()
+
+
+def _label_width(labels) -> int:
+    """The entry column's width: the longest label and two spaces."""
+    return max(len(label) for label in labels) + 2
 
 
 def as_json(entries: list[Entry]) -> list[dict]:
@@ -224,11 +230,15 @@ def format_robustness(table: dict, quick: bool = False) -> str:
         rows = [(float(np.mean(values)), f"{name} (published)", values)
                 for name, values in PUBLISHED_ROBUSTNESS[robot].items()]
         rows += [(scores["overall"], f"underact {method}", [scores[c] for c in CATEGORY_ORDER])
-                 for method, scores in entries.items()]
+                 for method, scores in entries.items() if "refused" not in scores]
+        width = _label_width([row[1] for row in rows] + [f"underact {method}" for method in entries])
         runs = "the quick protocol: 20 runs per entry" if quick else "722 runs per entry"
         lines.append(f"RealAIGym {robot} robustness (v2, {runs}, 6 N m, 10 s at 2 ms)")
-        lines.append(f"  {'entry':<40}" + "".join(f"{name:>10}" for name in names) + f"{'overall':>9}")
+        lines.append(f"  {'entry':<{width}}" + "".join(f"{name:>10}" for name in names) + f"{'overall':>9}")
         for overall, name, values in sorted(rows, key=lambda row: -row[0]):
-            lines.append(f"  {name:<40}" + "".join(f"{100 * value:>9.1f}%" for value in values) + f"{overall:>9.3f}")
+            lines.append(f"  {name:<{width}}" + "".join(f"{100 * value:>9.1f}%" for value in values)
+                         + f"{overall:>9.3f}")
+        lines += [f"  {'underact ' + method:<{width}}refused: {scores['refused']}"
+                  for method, scores in entries.items() if "refused" in scores]
         lines.append("")
     return "\n".join(lines).rstrip()

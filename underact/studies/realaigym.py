@@ -50,7 +50,7 @@ import numpy as np
 
 from .._kernels.double_pendulum import double_pendulum_accelerations
 from ..control import StateEstimator, swing_up
-from ..exceptions import InputError, SimulationError
+from ..exceptions import InputError, SimulationError, UnderactError
 from ..model import models
 from ..model.system import System, load
 from ..simulation.simulate import simulate
@@ -496,17 +496,29 @@ def robustness(robots: Sequence[str] = ROBOTS, methods: Sequence[str] | None = N
     Returns
     -------
     dict
-        robot -> method -> :func:`category_scores`.
+        robot -> method -> :func:`category_scores`, or ``{"refused": why}``
+        for a method that refuses the robot.
     """
     methods = list({**METHODS, **ESTIMATED}) if methods is None else list(methods)
-    runs = [run for robot in robots for method in methods for run in protocol_runs(robot, method, quick, seed)]
+    refused = {}
+    for robot in robots:
+        for method in methods:
+            try:  # refused before any run, by name, as swing_up refuses
+                _controller(robot, method)
+            except UnderactError as err:
+                refused[robot, method] = str(err).split(": ", 1)[-1]
+    runs = [run for robot in robots for method in methods if (robot, method) not in refused
+            for run in protocol_runs(robot, method, quick, seed)]
     header = {"study": "realaigym robustness v2", "quick": quick, "seed": seed}
     with open_journal(out, header) as journal:
         results = map_items(run_protocol_item, runs, executor, journal, progress, "robustness",
                             preload=(__name__,))
-    table: dict[str, dict[str, dict[str, float]]] = {}
+    table: dict[str, dict[str, dict]] = {}
     for robot in robots:
         for method in methods:
+            if (robot, method) in refused:
+                table.setdefault(robot, {})[method] = {"refused": refused[robot, method]}
+                continue
             chosen = [(run, result) for run, result in zip(runs, results)
                       if run.robot == robot and run.method == method]
             table.setdefault(robot, {})[method] = category_scores(*zip(*chosen))
