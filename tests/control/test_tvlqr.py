@@ -120,6 +120,17 @@ def test_pfl_tracking_of_the_plan_hands_over_at_its_end(realaigym_acrobot, tvlqr
     assert result.success and follower.switch_times == [pytest.approx(tvlqr.plan.duration)]
 
 
+def test_noncollocated_tracking_follows_the_plans_passive_joint_and_hands_over(realaigym_acrobot, tvlqr):
+    plan = tvlqr.plan
+    follower = ua.swing_up(realaigym_acrobot, method="optimized", tracking="noncollocated", plan=plan)
+    assert isinstance(follower.swing_up, ua.NonCollocatedPFL) and follower.swing_up.outer_loop == "tracking"
+    run, result = balanced(realaigym_acrobot, follower, 6.0, q0=np.zeros(2))
+    assert result.success and follower.switch_times == [pytest.approx(plan.duration)]
+    # eq. (33): the law makes q1dd = v1, so on the exact model the passive joint is the plan's
+    during = run.t <= plan.duration
+    np.testing.assert_allclose(run.q[during, 0], np.interp(run.t[during], plan.t, plan.q[:, 0]), atol=1e-6)
+
+
 def test_a_plan_of_another_robot_is_refused(tvlqr):
     pendubot = ua.load(ua.models.path("realaigym_pendubot"))
     with pytest.raises(ua.InputError, match="the plan is for joints"):

@@ -23,9 +23,10 @@ __all__ = ["swing_up", "METHODS"]
 
 METHODS = ("collocated", "noncollocated", "energy", "optimized")
 #: How the optimized method follows its plan: time-varying LQR on the full
-#: state, or collocated PFL (11) with the tracking outer loop (15) on the
-#: plan's active joints.
-TRACKERS = ("tvlqr", "pfl")
+#: state, collocated PFL (11) with the tracking outer loop (15) on the plan's
+#: active joints, or non-collocated PFL (35) with the tracking outer loop
+#: (38) on its passive joints (where the coupling (30) holds).
+TRACKERS = ("tvlqr", "pfl", "noncollocated")
 
 # Default gains, in the system's own scales (w0 = sqrt(g / L), M g L), so one
 # set serves the paper's 1 m Acrobot and Pendubot and a 20 cm, 0.5 kg one.
@@ -152,7 +153,10 @@ def swing_up(
     :class:`TVLQR` (``tracking="tvlqr"``, the default: its feedback acts on
     every joint, the passive ones included) or by collocated PFL (11) with
     the tracking outer loop (15) on the plan's active joints
-    (``tracking="pfl"``), handing over to a discrete LQR at the plan's end.
+    (``tracking="pfl"``) or by non-collocated PFL (35) with the tracking
+    outer loop (38) on its passive joints (``tracking="noncollocated"``,
+    where the coupling (30) holds), handing over to a discrete LQR at the
+    plan's end.
     ``energy``: :class:`EnergyPFL`, collocated PFL (11) whose outer loop
     makes ``Phi(E - E_goal) + 1/2 |q2dot|^2 + kp sum(1 - cos(q2 - q2*))``
     decay (Xin & Kaneda 2007; Fantoni, Lozano & Spong 2000): the passive
@@ -170,7 +174,8 @@ def swing_up(
     system
         The system (starting from hanging rest is the intended use).
     method
-        ``"collocated"`` or ``"noncollocated"``.
+        ``"collocated"``, ``"noncollocated"``, ``"energy"`` or
+        ``"optimized"`` (above).
     torque_limit
         Saturation per active joint (N m), respected by both phases (a limit
         slows the pumping and shrinks the region LQR recovers from: if the
@@ -185,7 +190,7 @@ def swing_up(
         ``.npz`` file of one saved by :meth:`~underact.planning.SwingUpPlan.save`
         (default: plan now, from hanging rest).
     tracking
-        For ``optimized``: ``"tvlqr"`` or ``"pfl"``.
+        For ``optimized``: ``"tvlqr"``, ``"pfl"`` or ``"noncollocated"``.
     handover
         How balance takes over from a Supervisor's swing-up: ``"carry"``
         (default: the last swing-up torque decays into the balance law, so
@@ -204,6 +209,9 @@ def swing_up(
     TorqueLimitError
         When the limit is below the torque needed to hold the goal, or no
         swing-up within it was found (``optimized``).
+    CouplingError
+        ``tracking="noncollocated"`` on a system without strong inertial
+        coupling (30).
 
     Examples
     --------
@@ -267,9 +275,10 @@ def _optimized(system: System, goal, limit, plan, tracking: str, gains: dict) ->
     if tracking == "tvlqr":
         return tracker
     bandwidth = TRACKING_BANDWIDTH * natural_frequency(system)
-    follower = CollocatedPFL(system, PlanReference(system, plan), kp=gains.get("kp", bandwidth**2),
-                             kd=gains.get("kd", 2 * COLLOCATED_DAMPING * bandwidth), outer_loop="tracking",
-                             torque_limit=limit)
+    law, output = (CollocatedPFL, "active") if tracking == "pfl" else (NonCollocatedPFL, "passive")
+    follower = law(system, PlanReference(system, plan, output), kp=gains.get("kp", bandwidth**2),
+                   kd=gains.get("kd", 2 * COLLOCATED_DAMPING * bandwidth), outer_loop="tracking",
+                   torque_limit=limit)
     threshold = gains.get("threshold", _default_threshold(tracker.balance, REACH))
     return Supervisor(follower, tracker.balance, threshold=threshold,
                       exit_threshold=gains.get("exit_threshold", EXIT_RATIO * threshold), earliest=plan.duration)

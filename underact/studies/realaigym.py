@@ -76,6 +76,7 @@ METHODS = {
     "energy (collocated)": dict(method="energy"),
     "optimized (TVLQR)": dict(method="optimized", tracking="tvlqr"),
     "optimized (PFL tracking)": dict(method="optimized", tracking="pfl"),
+    "optimized (non-collocated tracking)": dict(method="optimized", tracking="noncollocated"),
 }
 #: Entries of the robustness protocol only: the recipe seen through a state estimator.
 ESTIMATED = {
