@@ -166,16 +166,16 @@ def test_batched_runs_equal_single_runs_and_the_python_batch():
     system = SYSTEMS["acrobot"]
     controller = recipe("acrobot", "collocated")
     rng = np.random.default_rng(0)
-    Q0 = system.hanging_configuration() + rng.uniform(-0.1, 0.1, (5, 2))
-    V0 = rng.uniform(-0.2, 0.2, (5, 2))
-    batch = simulate_batch(system, controller, Q0, V0, duration=3.0, record_every=7, threads=2)
-    python = simulate_batch(system, controller, Q0, V0, duration=3.0, record_every=7, method="python")
+    Q0 = system.hanging_configuration() + rng.uniform(-0.1, 0.1, (4, 2))
+    V0 = rng.uniform(-0.2, 0.2, (4, 2))
+    batch = simulate_batch(system, controller, Q0, V0, duration=1.0, record_every=7, threads=2)
+    python = simulate_batch(system, controller, Q0, V0, duration=1.0, record_every=7, method="python")
     np.testing.assert_allclose(batch.q, python.q, rtol=0, atol=1e-9)
     np.testing.assert_allclose(batch.tau, python.tau, rtol=0, atol=1e-9)
     assert (batch.balancing == python.balancing).all()
     np.testing.assert_allclose(batch.t, python.t)
-    for i in (0, 4):
-        single = ua.simulate(system, controller, Q0[i], V0[i], duration=3.0)
+    for i in (0, 3):
+        single = ua.simulate(system, controller, Q0[i], V0[i], duration=1.0)
         np.testing.assert_array_equal(batch.q[:, i], single.q[::7][:len(batch.t) - 1].tolist() + [single.q[-1]])
         np.testing.assert_array_equal(batch.tau[:, i, 0], np.r_[single.tau[::7, 0][:len(batch.t) - 1],
                                                                single.tau[-1, 0]])

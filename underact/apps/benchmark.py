@@ -17,7 +17,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -209,17 +209,24 @@ def compiled_loop_rows(quick: bool) -> list[Row]:
 def compile_rows(quick: bool) -> list[Row]:
     """The first compiled swing-up in a fresh interpreter, with numba's cache
     empty (compiling) and then filled (loading it), each less the same
-    interpreter's 0.01 s Python-loop run."""
+    interpreter's 0.01 s Python-loop run; quick mode times the second only,
+    on the cache the rows before it filled."""
     code = ("import time, numpy as np, underact as ua; s = ua.load(ua.models.path('acrobot')); "
             "c = ua.swing_up(s); q = s.hanging_configuration(); "
             "ua.simulate(s, c, q, np.zeros(2), duration=0.01, method='python'); t = time.perf_counter(); "
             "ua.simulate(s, c, q, np.zeros(2), duration=0.01, method='compiled'); print(time.perf_counter() - t)")
+    def seconds(environment) -> float:
+        return float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                                    env=environment).stdout)
+
+    loads = Row("compiled", "acrobot", "first compiled swing-up, cache filled (loads)", 0.0, "s")
+    if quick:
+        return [replace(loads, value=seconds(os.environ))]
     with tempfile.TemporaryDirectory() as cache:
         environment = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        seconds = [float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                                        env=environment).stdout) for _ in range(2)]
-    return [Row("compiled", "acrobot", "first compiled swing-up, empty cache (compiles)", seconds[0], "s"),
-            Row("compiled", "acrobot", "first compiled swing-up, cache filled (loads)", seconds[1], "s")]
+        compiles = seconds(environment)
+        return [Row("compiled", "acrobot", "first compiled swing-up, empty cache (compiles)", compiles, "s"),
+                replace(loads, value=seconds(environment))]
 
 
 def batch_rows(quick: bool) -> list[Row]:
