@@ -120,3 +120,12 @@ def test_without_a_limit_the_urdfs_effort_is_used_or_one_is_asked_for(realaigym_
         ua.plan_swing_up(ua.load(URDF / "acrobot.urdf", gravity=9.8))
     plan = ua.plan_swing_up(realaigym_acrobot, duration=2.0)  # the URDF's 6 N m
     assert np.max(np.abs(plan.tau)) <= 6.0 + 1e-9
+
+
+def test_the_plan_does_not_depend_on_the_threads_that_evaluate_it(realaigym_acrobot):
+    one, two = (ua.plan_swing_up(realaigym_acrobot, duration=2.0, threads=threads) for threads in (1, 2))
+    assert one.iterations == two.iterations
+    np.testing.assert_array_equal(one.tau, two.tau)
+    np.testing.assert_array_equal(one.q, two.q)
+    with pytest.raises(ua.InputError, match="threads"):
+        ua.plan_swing_up(realaigym_acrobot, duration=2.0, threads=0)

@@ -21,12 +21,13 @@ units, so they carry to a robot of another size; docs/planning.md says how.
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .._checks import finite_vector, positive_number
+from .._checks import finite_vector, positive_integer, positive_number
 from ..exceptions import InputError, TorqueLimitError
 from ..model.scales import natural_frequency, torque_scale
 from ..model.system import System, check_system
@@ -85,7 +86,7 @@ _WORK_SMOOTHING = 1e-4
 
 def plan_swing_up(system: System, torque_limit=None, duration: float | None = None, dt: float = 0.002,
                   node_dt: float = 0.01, weights: PlanWeights | None = None, q0=None, v0=None,
-                  goal=None, dynamics: SymbolicDynamics | None = None) -> SwingUpPlan:
+                  goal=None, dynamics: SymbolicDynamics | None = None, threads: int | None = None) -> SwingUpPlan:
     """Plan a swing-up from ``(q0, v0)`` to rest at ``goal`` within the torque limit.
 
     Parameters
@@ -110,6 +111,10 @@ def plan_swing_up(system: System, torque_limit=None, duration: float | None = No
         Goal configuration, reached at rest (default: the upright one).
     dynamics
         The system's :class:`SymbolicDynamics`, to reuse one built already.
+    threads
+        Threads that evaluate the shooting intervals (and their derivatives)
+        for IPOPT, in parallel; None (default) uses every core. The plan
+        does not depend on it.
 
     Returns
     -------
@@ -136,7 +141,8 @@ def plan_swing_up(system: System, torque_limit=None, duration: float | None = No
     v0 = np.zeros(system.n) if v0 is None else finite_vector(v0, system.n, "v0")
     goal = system.upright_configuration() if goal is None else finite_vector(goal, system.n, "goal")
     dynamics = symbolic_dynamics(system) if dynamics is None else dynamics
-    problem = _Problem(system, dynamics, limit, dt, substeps, weights, np.r_[q0, v0], goal)
+    threads = (os.cpu_count() or 1) if threads is None else positive_integer(threads, "threads")
+    problem = _Problem(system, dynamics, limit, dt, substeps, weights, np.r_[q0, v0], goal, threads)
     if duration is not None:
         plan = problem.solve(positive_number(duration, "duration"), None)
         if not plan.success:
@@ -163,8 +169,9 @@ class _Problem:
     """One swing-up problem, solved at one horizon or over a search."""
 
     def __init__(self, system: System, dynamics: SymbolicDynamics, limit: np.ndarray, dt: float, substeps: int,
-                 weights: PlanWeights, x0: np.ndarray, goal: np.ndarray) -> None:
+                 weights: PlanWeights, x0: np.ndarray, goal: np.ndarray, threads: int) -> None:
         self.system, self.dynamics, self.limit, self.dt, self.substeps = system, dynamics, limit, dt, substeps
+        self.threads = threads
         self.x0, self.x_goal = x0, np.r_[goal, np.zeros(system.n)]
         phi = np.asarray(dynamics.gravity(goal)).ravel()
         if np.max(np.abs(phi[system.passive_index])) > 1e-8 * max(1.0, np.max(np.abs(phi))):
@@ -218,7 +225,7 @@ class _Problem:
         node_dt = self.dt * self.substeps
         N = max(1, int(round(duration / node_dt)))
         X, U = ca.MX.sym("X", 2 * n, N + 1), ca.MX.sym("U", m, N + 1)
-        X_next, C = self._node.map(N)(X[:, :N], U[:, :N], U[:, 1:])
+        X_next, C = self._node.map(N, "thread", self.threads)(X[:, :N], U[:, :N], U[:, 1:])
         costs = {"torque": ca.sum2(C[0, :]), "velocity": ca.sum2(C[1, :]), "energy": ca.sum2(C[2, :]),
                  "torque_rate": ca.sumsqr(ca.diff(U, 1, 1)) / node_dt}
         objective = sum(self.si[name] * term for name, term in costs.items())
