@@ -3,6 +3,8 @@ that names the argument."""
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from .exceptions import InputError
@@ -46,6 +48,11 @@ def positive_integer(value, label: str) -> int:
             or not float(value).is_integer() or value < 1:
         raise InputError(f"{label} must be a positive integer, got {value!r}")
     return int(value)
+
+
+def thread_count(threads) -> int:
+    """``threads`` checked as a positive integer, or every core for None."""
+    return (os.cpu_count() or 1) if threads is None else positive_integer(threads, "threads")
 
 
 def finite_array(value, shape: tuple[int, ...], label: str) -> np.ndarray:

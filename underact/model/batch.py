@@ -8,12 +8,10 @@ torques (N, m). Pinocchio has no batched CRBA, so column j of M comes from
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pinocchio as pin
 
-from .._checks import positive_integer
+from .._checks import thread_count
 from ..exceptions import InputError
 from .system import System, check_system
 
@@ -33,7 +31,7 @@ class BatchDynamics:
 
     def __init__(self, system: System, threads: int | None = None) -> None:
         self.system = check_system(system)
-        self.threads = (os.cpu_count() or 1) if threads is None else positive_integer(threads, "threads")
+        self.threads = thread_count(threads)
         self.pool = pin.ModelPool(system.model, self.threads)
 
     def __repr__(self) -> str:

@@ -21,13 +21,12 @@ units, so they carry to a robot of another size; docs/planning.md says how.
 
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .._checks import finite_vector, positive_integer, positive_number
+from .._checks import finite_vector, positive_number, thread_count
 from ..exceptions import InputError, TorqueLimitError
 from ..model.scales import natural_frequency, torque_scale
 from ..model.system import System, check_system
@@ -141,7 +140,7 @@ def plan_swing_up(system: System, torque_limit=None, duration: float | None = No
     v0 = np.zeros(system.n) if v0 is None else finite_vector(v0, system.n, "v0")
     goal = system.upright_configuration() if goal is None else finite_vector(goal, system.n, "goal")
     dynamics = symbolic_dynamics(system) if dynamics is None else dynamics
-    threads = (os.cpu_count() or 1) if threads is None else positive_integer(threads, "threads")
+    threads = thread_count(threads)
     problem = _Problem(system, dynamics, limit, dt, substeps, weights, np.r_[q0, v0], goal, threads)
     if duration is not None:
         plan = problem.solve(positive_number(duration, "duration"), None)

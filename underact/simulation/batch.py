@@ -8,12 +8,11 @@ are stacked as rows: ``Q`` and ``V`` are (N, n), torques (N, m).
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import positive_integer
+from .._checks import positive_integer, thread_count
 from .._kernels.programs import run_batch
 from ..control.base import Controller
 from ..control.supervisor import Supervisor
@@ -161,7 +160,7 @@ def simulate_batch(system: System, controller: Controller, Q0, V0, duration: flo
     """
     check_controller(controller, check_system(system))
     _require_controller(controller)
-    threads = (os.cpu_count() or 1) if threads is None else positive_integer(threads, "threads")
+    threads = thread_count(threads)
     Q, V = check_batch_states(system, Q0, V0)
     Q, V = Q.copy(), V.copy()
     dt = check_steps(duration, dt, None, 1)[0]
