@@ -24,7 +24,15 @@ from ..model import models
 from ..model.system import System, load
 from ..simulation.metrics import realaigym_score
 from ..simulation.simulate import simulate
-from ..studies.realaigym import CATEGORY_ORDER, DT, DURATION, METHODS, PUBLISHED_ROBUSTNESS, TORQUE_LIMIT
+from ..studies.realaigym import (
+    CATEGORY_ORDER,
+    DT,
+    DURATION,
+    METHODS,
+    PUBLISHED_ROBUSTNESS,
+    TORQUE_LIMIT,
+    refusal,
+)
 
 __all__ = ["PUBLISHED", "METHODS", "Entry", "run_leaderboard", "format_leaderboard", "format_robustness"]
 
@@ -121,7 +129,7 @@ def _run(system: System, robot: str, label: str, duration: float, figures) -> En
     except UnderactError as err:
         nan = float("nan")
         return Entry(robot, label, nan, False, nan, nan, nan, nan, nan, nan, nan, time.perf_counter() - start,
-                     note=str(err).split(": ", 1)[-1])
+                     note=refusal(err))
     build_time = time.perf_counter() - start
     trajectory = simulate(system, controller, np.zeros(system.n), np.zeros(system.n), duration=duration, dt=DT)
     score = realaigym_score(system, trajectory)

@@ -62,7 +62,7 @@ __all__ = ["DT", "DURATION", "TORQUE_LIMIT", "ROBOTS", "METHODS", "ESTIMATED", "
            "CATEGORY_ORDER",
            "PUBLISHED_ROBUSTNESS", "DoublePendulumParameters", "DoublePendulumPlant", "ProtocolRun",
            "protocol_runs", "run_protocol_item", "final_state_success", "push_pulses", "category_scores",
-           "robustness"]
+           "refusal", "robustness"]
 
 #: The protocol's step (s), duration (s) and limit on the active joint (N m).
 DT, DURATION, TORQUE_LIMIT = 0.002, 10.0, 6.0
@@ -470,6 +470,22 @@ def category_scores(runs: Sequence[ProtocolRun], results: Sequence[dict]) -> dic
     return scores
 
 
+def refusal(error: UnderactError) -> str:
+    """Why a method refuses a robot, as a table prints it: the error's
+    message without the file it names first.
+
+    Parameters
+    ----------
+    error
+        What building the method's controller raised.
+
+    Returns
+    -------
+    str
+    """
+    return str(error).split(": ", 1)[-1]
+
+
 def robustness(robots: Sequence[str] = ROBOTS, methods: Sequence[str] | None = None, quick: bool = False,
                seed: int = 0, executor: Executor | None = None, out: str | Path | None = None,
                progress: bool | None = None) -> dict[str, dict[str, dict[str, float]]]:
@@ -507,7 +523,7 @@ def robustness(robots: Sequence[str] = ROBOTS, methods: Sequence[str] | None = N
             try:  # refused before any run, by name, as swing_up refuses
                 _controller(robot, method)
             except UnderactError as err:
-                refused[robot, method] = str(err).split(": ", 1)[-1]
+                refused[robot, method] = refusal(err)
     runs = [run for robot in robots for method in methods if (robot, method) not in refused
             for run in protocol_runs(robot, method, quick, seed)]
     header = {"study": "realaigym robustness v2", "quick": quick, "seed": seed}
