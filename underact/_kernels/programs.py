@@ -37,12 +37,10 @@ from .noncollocated import noncollocated_law
 from .references import arctan_position, energy_shaping_position, interpolate
 from .rigid_body import (
     RigidBody,
-    crba_passes,
     damped_aba,
-    forward_kinematics,
+    mass_and_bias,
     new_workspace,
     potential_energy,
-    rnea_passes,
 )
 from .saturation import saturate, scale
 
@@ -288,9 +286,7 @@ def _saturate(limit, state, row, tau, along_direction=False):
 @numba.njit(inline="always", **_OPTIONS)
 def _terms(body, q, v, work):
     """M and the bias h + phi (damping included) of the controller's model at (q, v) into work."""
-    forward_kinematics(body, q, work.ws)
-    crba_passes(body, work.ws, work.M)
-    rnea_passes(body, v, work.ws.zeros, work.ws, work.bias)
+    mass_and_bias(body, q, v, work.ws, work.M, work.bias)
     for i in range(v.size):
         work.bias[i] += body.damping[i] * v[i]
 
@@ -302,9 +298,7 @@ def _centred_terms(body, q, ref, passive, work):
         work.qc[i] = ref.centred[i]
     for i in range(passive.size):
         work.qc[passive[i]] = q[passive[i]]
-    forward_kinematics(body, work.qc, work.ws)
-    crba_passes(body, work.ws, work.Mc)
-    rnea_passes(body, work.ws.zeros, work.ws.zeros, work.ws, work.phic)
+    mass_and_bias(body, work.qc, work.ws.zeros, work.ws, work.Mc, work.phic)
 
 
 # -- references ---------------------------------------------------------------
@@ -492,7 +486,7 @@ def _supervisor(program, row, t, q, v, work, tau):
 # -- the closed loop ----------------------------------------------------------
 
 
-@numba.njit(**_OPTIONS)
+@numba.njit(inline="always", **_OPTIONS)
 def _accelerations(plant, active, q, v, tau, full, ws, out):
     for i in range(full.size):
         full[i] = 0.0

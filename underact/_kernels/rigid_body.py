@@ -30,7 +30,7 @@ import numpy as np
 
 __all__ = ["RigidBody", "Workspace", "rigid_body", "workspace", "forward_kinematics", "rnea", "nonlinear_effects",
            "generalized_gravity", "mass_matrix", "aba", "damped_aba", "potential_energy", "rnea_passes",
-           "crba_passes", "new_workspace"]
+           "crba_passes", "aba_passes", "mass_and_bias", "new_workspace"]
 
 REVOLUTE = 0
 
@@ -42,6 +42,13 @@ REVOLUTE = 0
 _OPTIONS = {"cache": True, "error_model": "numpy", "_nrt": False}
 
 
+# The passes (kinematics, RNEA, CRBA, ABA) are inlined into the entry points
+# below, which are not: numba passes each of a RigidBody's and Workspace's
+# 28 arrays as its fields, about 250 words copied per call, measured at
+# 0.15-0.2 us, as much as a 2-link ABA's arithmetic. So each evaluation of
+# the dynamics is one call (a 10 s Acrobot swing-up: 51 ms before, 40 ms);
+# inlining the entry points into every program as well made its first
+# compile 57 s instead of 42 s and ran no faster.
 def _jit(inline: str = "never"):
     return numba.njit(inline=inline, **_OPTIONS)
 
@@ -265,7 +272,7 @@ def _world_inertia(mass, lever, inertia, rotation, translation, out):
 # ---------------------------------------------------------------------------
 
 
-@_jit()
+@_jit(inline="always")
 def forward_kinematics(model: RigidBody, q: np.ndarray, ws: Workspace) -> None:
     """Forward pass: world pose, motion subspace and spatial inertia of every body.
 
@@ -306,7 +313,7 @@ def _body_velocity(model, ws, i, joint_velocity):
             vel[k] += ws.velocity[par, k]
 
 
-@_jit()
+@_jit(inline="always")
 def rnea_passes(model, v, a, ws, tau):
     """RNEA on the kinematics in ws (after :func:`forward_kinematics`):
     tau = M(q) a + h(q, v) + phi(q), armature included."""
@@ -337,7 +344,7 @@ def rnea_passes(model, v, a, ws, tau):
                 ws.force[par, k] += ws.force[i, k]
 
 
-@_jit()
+@_jit(inline="always")
 def crba_passes(model, ws, mass_matrix):
     """CRBA on the kinematics in ws (after :func:`forward_kinematics`): the
     full symmetric M(q), armature on the diagonal."""
@@ -394,14 +401,11 @@ def mass_matrix(model: RigidBody, q: np.ndarray, ws: Workspace, out: np.ndarray)
     crba_passes(model, ws, out)
 
 
-@_jit()
-def aba(model: RigidBody, q: np.ndarray, v: np.ndarray, tau: np.ndarray, ws: Workspace, qdd: np.ndarray) -> None:
-    """Forward dynamics by the articulated-body algorithm, as pin.aba (no damping).
-
-    Solves M(q) qdd = tau - h(q, v) - phi(q) in O(n), M including the armature.
-    """
+@_jit(inline="always")
+def aba_passes(model, v, tau, ws, qdd):
+    """ABA on the kinematics in ws (after :func:`forward_kinematics`):
+    qdd = M(q)^-1 (tau - h(q, v) - phi(q)), armature included."""
     n = model.parent.shape[0]
-    forward_kinematics(model, q, ws)
     tmp = ws.scratch[0]
     # Forward pass: velocities, bias accelerations, articulated inertias and bias forces.
     for i in range(n):
@@ -453,15 +457,37 @@ def aba(model: RigidBody, q: np.ndarray, v: np.ndarray, tau: np.ndarray, ws: Wor
 
 
 @_jit()
+def aba(model: RigidBody, q: np.ndarray, v: np.ndarray, tau: np.ndarray, ws: Workspace, qdd: np.ndarray) -> None:
+    """Forward dynamics by the articulated-body algorithm, as pin.aba (no damping).
+
+    Solves M(q) qdd = tau - h(q, v) - phi(q) in O(n), M including the armature.
+    """
+    forward_kinematics(model, q, ws)
+    aba_passes(model, v, tau, ws, qdd)
+
+
+@_jit()
 def damped_aba(model: RigidBody, q: np.ndarray, v: np.ndarray, tau: np.ndarray, ws: Workspace, qdd: np.ndarray) -> None:
     """Forward dynamics with viscous damping (underact's convention): as
     ``pin.aba(q, v, tau - damping * v)``."""
     for i in range(tau.shape[0]):
         ws.generalized[i] = tau[i] - model.damping[i] * v[i]
-    aba(model, q, v, ws.generalized, ws, qdd)
+    forward_kinematics(model, q, ws)
+    aba_passes(model, v, ws.generalized, ws, qdd)
 
 
 @_jit()
+def mass_and_bias(model: RigidBody, q: np.ndarray, v: np.ndarray, ws: Workspace, mass_matrix: np.ndarray,
+                  bias: np.ndarray) -> None:
+    """M(q) (as :func:`mass_matrix`) and h(q, v) + phi(q) (as
+    :func:`nonlinear_effects`) from one kinematics pass, which stays in ws
+    (for :func:`potential_energy`)."""
+    forward_kinematics(model, q, ws)
+    crba_passes(model, ws, mass_matrix)
+    rnea_passes(model, v, ws.zeros, ws, bias)
+
+
+@_jit(inline="always")
 def potential_energy(model: RigidBody, ws: Workspace) -> float:
     """Gravitational potential energy of the kinematics in ``ws`` (after
     :func:`forward_kinematics`), zero at the world origin, as
