@@ -24,7 +24,8 @@ def test_benchmark_quick_mode_writes_every_row(tmp_path):
             assert ("latency", system, controller) in rows, (system, controller)
         assert ("floor", system, "crba + nonLinearEffects") in rows
     groups = {r["group"] for r in result["rows"]}
-    assert {"import", "load", "floor", "latency", "ratio", "simulation", "compiled", "batch", "drake"} <= groups
+    assert {"import", "load", "floor", "latency", "ratio", "simulation", "compiled", "batch", "drake",
+            "planning"} <= groups
     for r in result["rows"]:
         if r["group"] != "drake":
             assert r["value"] > 0, r

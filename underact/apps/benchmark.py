@@ -19,6 +19,7 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 import pinocchio as pin
@@ -46,7 +47,8 @@ class Row:
     ----------
     group : str
         ``"import"``, ``"load"``, ``"floor"``, ``"latency"``, ``"ratio"``,
-        ``"simulation"``, ``"compiled"``, ``"batch"`` or ``"drake"``.
+        ``"simulation"``, ``"compiled"``, ``"batch"``, ``"drake"`` or
+        ``"planning"``.
     system : str
         The robot measured (``"acrobot"``, ``"chain8-half"``, ...).
     what : str
@@ -358,6 +360,35 @@ def long_chain_rows(quick: bool) -> list[Row]:
             Row("load", f"chain{links}", "planar_chain, peak memory of the process", float(peak_kb) / 1024, "MB")]
 
 
+def planning_rows(quick: bool) -> list[Row]:
+    """``plan_swing_up`` on the RealAIGym robots under 6 N m, the horizon
+    search included, on a System whose equilibria are already found: with
+    CasADi's interpreter and with the interval compiled to C from a warm
+    cache (target: 2 s), and the first compile into an empty cache. Quick:
+    one 2 s horizon, interpreted, on the acrobot."""
+    from ..planning import plan_swing_up
+
+    robots = ("acrobot",) if quick else ("acrobot", "pendubot")
+    rows = []
+    for robot in robots:
+        system = load(models.path(f"realaigym_{robot}"))
+        system.upright_configuration(), system.hanging_configuration()
+        if quick:
+            seconds = median_call_time(lambda: plan_swing_up(system, 6.0, duration=2.0), calls=1, repeats=1)
+            rows.append(Row("planning", robot, "plan_swing_up, one 2 s horizon, interpreted", seconds, "s"))
+            continue
+        with tempfile.TemporaryDirectory() as cache, mock.patch.dict(os.environ, {"UNDERACT_CACHE": cache}):
+            start = time.perf_counter()
+            plan_swing_up(system, 6.0, method="compiled")
+            rows.append(Row("planning", robot, "plan_swing_up, compiled, first compile (empty cache)",
+                            time.perf_counter() - start, "s"))
+            for method in ("interpreted", "compiled"):
+                seconds = median_call_time(lambda: plan_swing_up(system, 6.0, method=method), calls=1, repeats=5)
+                label = "compiled, cached" if method == "compiled" else method
+                rows.append(Row("planning", robot, f"plan_swing_up, {label}", seconds, "s"))
+    return rows
+
+
 def run_benchmarks(quick: bool = False) -> dict:
     """Every row, and the machine they ran on.
 
@@ -374,7 +405,7 @@ def run_benchmarks(quick: bool = False) -> dict:
         (each a :class:`Row` as a dict).
     """
     rows = (import_rows(quick) + long_chain_rows(quick) + latency_rows(quick) + simulation_rows(quick)
-            + compiled_loop_rows(quick) + batch_rows(quick) + drake_rows(quick))
+            + compiled_loop_rows(quick) + batch_rows(quick) + drake_rows(quick) + planning_rows(quick))
     return {"machine": machine_description(), "quick": quick, "rows": [asdict(r) for r in rows]}
 
 

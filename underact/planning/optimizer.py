@@ -21,6 +21,7 @@ units, so they carry to a robot of another size; docs/planning.md says how.
 
 from __future__ import annotations
 
+import tempfile
 import time
 from dataclasses import dataclass, fields
 
@@ -30,6 +31,7 @@ from .._checks import finite_vector, positive_number, thread_count
 from ..exceptions import InputError, TorqueLimitError
 from ..model.scales import natural_frequency, torque_scale
 from ..model.system import System, check_system
+from .jit import METHODS, cache_folder, jit_options
 from .plan import SwingUpPlan
 from .symbolic import SymbolicDynamics, symbolic_dynamics
 
@@ -85,7 +87,8 @@ _WORK_SMOOTHING = 1e-4
 
 def plan_swing_up(system: System, torque_limit=None, duration: float | None = None, dt: float = 0.002,
                   node_dt: float = 0.01, weights: PlanWeights | None = None, q0=None, v0=None,
-                  goal=None, dynamics: SymbolicDynamics | None = None, threads: int | None = None) -> SwingUpPlan:
+                  goal=None, dynamics: SymbolicDynamics | None = None, threads: int | None = None,
+                  method: str = "interpreted") -> SwingUpPlan:
     """Plan a swing-up from ``(q0, v0)`` to rest at ``goal`` within the torque limit.
 
     Parameters
@@ -114,6 +117,12 @@ def plan_swing_up(system: System, torque_limit=None, duration: float | None = No
         Threads that evaluate the shooting intervals (and their derivatives)
         for IPOPT, in parallel; None (default) uses every core. The plan
         does not depend on it.
+    method
+        How they are evaluated: ``"interpreted"`` (default) by CasADi's
+        virtual machine, or ``"compiled"`` to C by the system's compiler
+        (:mod:`underact.planning.jit`): about five times faster, the same
+        plan to rounding, after a compile of about half a minute the first
+        time for a robot, ``dt`` and ``node_dt``, which is cached.
 
     Returns
     -------
@@ -125,7 +134,8 @@ def plan_swing_up(system: System, torque_limit=None, duration: float | None = No
         No horizon tried has a swing-up within the limit, or the limit
         cannot even hold the goal.
     InputError
-        Bad arguments, naming them.
+        Bad arguments, naming them; for ``method="compiled"``, no C
+        compiler, or a failed compile.
     """
     import casadi  # noqa: F401  (a dependency; imported here so 'import underact' stays light)
 
@@ -141,7 +151,9 @@ def plan_swing_up(system: System, torque_limit=None, duration: float | None = No
     goal = system.upright_configuration() if goal is None else finite_vector(goal, system.n, "goal")
     dynamics = symbolic_dynamics(system) if dynamics is None else dynamics
     threads = thread_count(threads)
-    problem = _Problem(system, dynamics, limit, dt, substeps, weights, np.r_[q0, v0], goal, threads)
+    if method not in METHODS:
+        raise InputError(f"method must be one of {METHODS}, got {method!r}")
+    problem = _Problem(system, dynamics, limit, dt, substeps, weights, np.r_[q0, v0], goal, threads, method)
     if duration is not None:
         plan = problem.solve(positive_number(duration, "duration"), None)
         if not plan.success:
@@ -149,6 +161,13 @@ def plan_swing_up(system: System, torque_limit=None, duration: float | None = No
                                    f"{limit.tolist()} N m found (IPOPT: {plan.status})")
         return plan
     return problem.search(2 * np.pi / natural_frequency(system))
+
+
+def _compile_error(system: System, err: RuntimeError) -> InputError:
+    """CasADi's failure to compile the interval of ``system``, said plainly."""
+    detail = str(err).strip().splitlines()[-1] if str(err).strip() else repr(err)
+    return InputError(f"{system.source}: compiling the shooting interval to C failed ({detail}); "
+                      f"use method='interpreted'")
 
 
 def _limit(system: System, torque_limit) -> np.ndarray:
@@ -168,9 +187,15 @@ class _Problem:
     """One swing-up problem, solved at one horizon or over a search."""
 
     def __init__(self, system: System, dynamics: SymbolicDynamics, limit: np.ndarray, dt: float, substeps: int,
-                 weights: PlanWeights, x0: np.ndarray, goal: np.ndarray, threads: int) -> None:
+                 weights: PlanWeights, x0: np.ndarray, goal: np.ndarray, threads: int, method: str) -> None:
         self.system, self.dynamics, self.limit, self.dt, self.substeps = system, dynamics, limit, dt, substeps
         self.threads = threads
+        # the compiled functions' sources and libraries, removed with the problem
+        self._build = tempfile.TemporaryDirectory(prefix="underact-plan-") if method == "compiled" else None
+        # CasADi keeps the interval's derivative functions while a solver
+        # uses them: holding the solvers lets the next horizon reuse them
+        # (compiled, loading them again took 0.6-0.7 s of a 1.4 s search)
+        self._solvers: list = []
         self.x0, self.x_goal = x0, np.r_[goal, np.zeros(system.n)]
         phi = np.asarray(dynamics.gravity(goal)).ravel()
         if np.max(np.abs(phi[system.passive_index])) > 1e-8 * max(1.0, np.max(np.abs(phi))):
@@ -213,7 +238,11 @@ class _Problem:
             work = (x_next[:n] - xk[:n]) * tau
             c_work += ca.sum1(ca.sqrt(work**2 + eps**2) - eps)
             xk = x_next
-        return ca.Function("node", [x, ua, ub], [xk, ca.vertcat(c_tau, c_v, c_work)])
+        options = {} if self._build is None else jit_options(self._build.name, cache_folder())
+        try:
+            return ca.Function("node", [x, ua, ub], [xk, ca.vertcat(c_tau, c_v, c_work)], options)
+        except RuntimeError as err:
+            raise _compile_error(system, err) from None
 
     def solve(self, duration: float, warm: SwingUpPlan | None) -> SwingUpPlan:
         """The plan over ``duration`` (rounded to whole nodes), warm-started from ``warm``."""
@@ -229,9 +258,16 @@ class _Problem:
                  "torque_rate": ca.sumsqr(ca.diff(U, 1, 1)) / node_dt}
         objective = sum(self.si[name] * term for name, term in costs.items())
         variables = ca.veccat(X, U)
-        solver = ca.nlpsol("swing_up", "ipopt", {"x": variables, "f": objective, "g": ca.vec(X_next - X[:, 1:])},
-                           {"ipopt": {"print_level": 0, "max_iter": iterations, "tol": 1e-8, "acceptable_tol": 1e-6,
-                                      "sb": "yes"}, "print_time": False})
+        try:  # the derivatives of a compiled interval are compiled here
+            solver = ca.nlpsol("swing_up", "ipopt", {"x": variables, "f": objective,
+                                                     "g": ca.vec(X_next - X[:, 1:])},
+                               {"ipopt": {"print_level": 0, "max_iter": iterations, "tol": 1e-8,
+                                          "acceptable_tol": 1e-6, "sb": "yes"}, "print_time": False})
+        except RuntimeError as err:
+            if self._build is None:
+                raise
+            raise _compile_error(system, err) from None
+        self._solvers.append(solver)
         lower_x, upper_x = np.full((2 * n, N + 1), -np.inf), np.full((2 * n, N + 1), np.inf)
         lower_x[:, 0] = upper_x[:, 0] = self.x0
         lower_x[:, N] = upper_x[:, N] = self.x_goal
@@ -277,7 +313,8 @@ class _Problem:
         samples are the solver's node states); the last torque holds the goal."""
         import casadi as ca
 
-        n, h, N = self.system.n, self.dt, X.shape[1] - 1
+        system, h, N, substeps = self.system, self.dt, X.shape[1] - 1, self.substeps
+        n = system.n
         x, u = ca.SX.sym("x", 2 * n), ca.SX.sym("u", n)
 
         def f(z):
@@ -287,21 +324,20 @@ class _Problem:
         k2 = f(x + h / 2 * k1)
         k3 = f(x + h / 2 * k2)
         k4 = f(x + h * k3)
-        step = ca.Function("rk4", [x, u], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
-        states, torques = [], []
-        full = np.zeros(n)
-        for k in range(N):
-            xk = X[:, k]
-            for s in range(self.substeps):
-                active = U[:, k] + (s / self.substeps) * (U[:, k + 1] - U[:, k])
-                full[self.system.active_index] = active
-                states.append(xk)
-                torques.append(active)
-                xk = np.asarray(step(xk, full)).ravel()
-        states.append(X[:, N])
-        torques.append(self.u_goal)
-        states = np.array(states)
-        return np.arange(len(states)) * h, states[:, :n], states[:, n:], np.array(torques)
+        step = ca.Function("rk4", [x, u], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)]).map(N)
+        # step s of every interval at once: states (substeps, 2n, N), torques (substeps, m, N)
+        states, torques = np.empty((substeps, 2 * n, N)), np.empty((substeps, system.n_active, N))
+        full = np.zeros((n, N))
+        xk = X[:, :N]
+        for s in range(substeps):
+            torques[s] = U[:, :N] + (s / substeps) * (U[:, 1:] - U[:, :N])
+            full[system.active_index] = torques[s]
+            states[s] = xk
+            xk = np.asarray(step(xk, full))
+        # interval by interval, step by step, then the last node
+        states = np.vstack([states.transpose(2, 0, 1).reshape(N * substeps, 2 * n), X[:, N]])
+        torques = np.vstack([torques.transpose(2, 0, 1).reshape(N * substeps, -1), self.u_goal])
+        return np.arange(len(states)) * h, states[:, :n], states[:, n:], torques
 
     def search(self, period: float) -> SwingUpPlan:
         """The first of :data:`HORIZONS` (periods) that solves, or the next
