@@ -103,3 +103,24 @@ def test_output_path_accepts_folders_a_writer_creates(tmp_path):
     assert writable_path(tmp_path / "new" / "deeper" / "gains.json", creates_folders=True).parent.name == "deeper"
     with pytest.raises(ua.InputError, match="folder .*new does not exist"):
         writable_path(tmp_path / "new" / "gains.json")
+
+
+def test_an_optimized_swing_up_saves_its_plan_and_a_saved_plan_is_tracked_again(tmp_path):
+    plan = tmp_path / "plan.npz"
+    first = underact("swingup", "realaigym_acrobot", "--method", "optimized", "--tracking", "pfl", "--save-plan",
+                     plan, "--duration", "6")
+    assert first.returncode == 0, first.stderr
+    assert "balanced:        yes" in first.stdout and plan.exists()
+    again = underact("swingup", "realaigym_acrobot", "--method", "optimized", "--plan", plan, "--duration", "6")
+    assert again.returncode == 0 and "balanced:        yes" in again.stdout
+    switch = [re.search(r"swing-up time:\s+(\S+)", done.stdout).group(1) for done in (first, again)]
+    assert switch[0] == switch[1]  # the plan's end, whichever tracker follows it
+
+
+@pytest.mark.parametrize("arguments, said", [
+    (("--tracking", "pfl"), "--tracking: only with --method optimized"),
+    (("--method", "optimized", "--plan", "p.npz", "--planning", "compiled"), "--plan gives a plan made already"),
+])
+def test_optimized_only_flags_are_refused_elsewhere(arguments, said):
+    done = underact("swingup", "realaigym_acrobot", *arguments)
+    assert done.returncode == 1 and said in done.stderr and "Traceback" not in done.stderr

@@ -19,7 +19,9 @@ import numpy as np
 
 from .._checks import positive_number
 from .._files import output_path, safe_name
+from ..control.swing_up import TRACKERS
 from ..exceptions import InputError, UnderactError
+from ..planning.jit import METHODS as PLANNING_METHODS
 
 __all__ = ["main", "build_parser"]
 
@@ -46,8 +48,16 @@ def build_parser() -> argparse.ArgumentParser:
     swing.add_argument("--plan", metavar="PATH", help="for --method optimized: a plan saved by --save-plan "
                        "(default: plan now)")
     swing.add_argument("--save-plan", metavar="PATH", help="for --method optimized: save the plan (.npz)")
+    swing.add_argument("--tracking", choices=TRACKERS, default=None,
+                       help="for --method optimized: follow the plan by time-varying LQR, collocated PFL or "
+                       "non-collocated PFL (default: tvlqr)")
+    swing.add_argument("--planning", choices=PLANNING_METHODS, default=None,
+                       help="for --method optimized without --plan: evaluate the planner's intervals in CasADi's "
+                       "interpreter, or compile them to C (cached; needs a C compiler) (default: interpreted)")
     swing.add_argument("--duration", type=float, default=20.0, help="simulated seconds (default: 20)")
-    swing.add_argument("--dt", type=float, default=1e-3, help="integration step in s (default: 0.001)")
+    swing.add_argument("--dt", type=float, default=None,
+                       help="integration step in s (default: 0.001; for --method optimized, the plan's step, "
+                       "which its PFL trackers need to reproduce it)")
     swing.add_argument("--torque-limit", type=float, default=None, metavar="TAU",
                        help="saturate every active joint at TAU N m (default: none)")
     swing.add_argument("--offset", type=float, default=0.0, metavar="RAD",
@@ -149,6 +159,32 @@ def run_info(args) -> int:
     return 0
 
 
+def _optimized_arguments(args, system) -> dict:
+    """swing_up's plan and tracking for --method optimized (planning now, unless --plan), else nothing."""
+    given = [flag for flag, value in (("--plan", args.plan), ("--save-plan", args.save_plan),
+                                      ("--tracking", args.tracking), ("--planning", args.planning)) if value]
+    if args.method != "optimized":
+        if given:
+            raise InputError(f"{', '.join(given)}: only with --method optimized")
+        return {}
+    if args.plan and args.planning:
+        raise InputError("--planning says how to plan now; --plan gives a plan made already")
+    if args.save_plan:
+        output_path(args.save_plan, (".npz",))
+    from ..planning import SwingUpPlan, plan_swing_up
+
+    plan = (SwingUpPlan.load(args.plan) if args.plan else
+            plan_swing_up(system, torque_limit=args.torque_limit, method=args.planning or "interpreted"))
+    return {"plan": plan, "tracking": args.tracking or "tvlqr"}
+
+
+def _step(args, optimized: dict) -> float:
+    """--dt, else the plan's step for --method optimized, else 1 ms."""
+    if args.dt is not None:
+        return args.dt
+    return optimized["plan"].step if optimized else 1e-3
+
+
 def run_swingup(args) -> int:
     from ..control.swing_up import swing_up
     from ..simulation.metrics import evaluate_swing_up
@@ -160,17 +196,13 @@ def run_swingup(args) -> int:
         from ..viz.playback import check_visuals
 
         check_visuals(system)  # a missing mesh is said now, not after the run
-    if args.method != "optimized" and (args.plan or args.save_plan):
-        raise InputError("--plan and --save-plan go with --method optimized")
-    if args.save_plan:
-        output_path(args.save_plan, (".npz",))
-    extra = {"plan": args.plan} if args.plan else {}
+    extra = _optimized_arguments(args, system)
     controller = swing_up(system, method=args.method, torque_limit=args.torque_limit, **extra, **_gains(args))
     if args.save_plan:
-        print(f"plan:            {controller.plan.save(args.save_plan)}")
+        print(f"plan:            {extra['plan'].save(args.save_plan)}")
     q0 = system.hanging_configuration() + args.offset
     trajectory = simulate(system, controller, q0, np.zeros(system.n), duration=args.duration,
-                          dt=args.dt, progress=sys.stderr.isatty())
+                          dt=_step(args, extra), progress=sys.stderr.isatty())
     result = evaluate_swing_up(system, trajectory)
     switch = f"{result.swing_up_time:.3f} s" if result.swing_up_time is not None else "never"
     print(f"system:          {system}")
