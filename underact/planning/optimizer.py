@@ -167,7 +167,7 @@ def _compile_error(system: System, err: RuntimeError) -> InputError:
     """CasADi's failure to compile the interval of ``system``, said plainly."""
     detail = str(err).strip().splitlines()[-1] if str(err).strip() else repr(err)
     return InputError(f"{system.source}: compiling the shooting interval to C failed ({detail}); "
-                      f"use method='interpreted'")
+                      f"use method='interpreted', or empty the compile cache {cache_folder()} if it is damaged")
 
 
 def _limit(system: System, torque_limit) -> np.ndarray:
