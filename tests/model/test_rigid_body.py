@@ -154,7 +154,10 @@ def check_against_pinocchio(model: pin.Model, q, v, a, tau, depth_first: bool = 
     assert_close(out, pin.aba(model, data, q_pin, v, tau))
     rb.damped_aba(body, q, v, tau, ws, out)  # underact's convention: the URDF's damping opposes v
     assert_close(out, pin.aba(model, data, q_pin, v, tau - model.damping * v))
-    rb.forward_kinematics(body, q, ws)
+    both = np.empty((n, n))
+    rb.mass_and_bias(body, q, v, ws, both, out)  # the controllers' one pass: M and h + phi
+    assert_close(both, mass)
+    assert_close(out, pin.nonLinearEffects(model, data, q_pin, v))
     np.testing.assert_allclose(rb.potential_energy(body, ws), pin.computePotentialEnergy(model, data, q_pin),
                                rtol=0, atol=TOLERANCE * max(1.0, abs(data.potential_energy)))
 
