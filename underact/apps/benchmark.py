@@ -372,7 +372,7 @@ def planning_rows(quick: bool) -> list[Row]:
     rows = []
     for robot in robots:
         system = load(models.path(f"realaigym_{robot}"))
-        system.upright_configuration(), system.hanging_configuration()
+        system.upright_configuration(), system.hanging_configuration()  # found once per System, not timed
         if quick:
             seconds = median_call_time(lambda: plan_swing_up(system, 6.0, duration=2.0), calls=1, repeats=1)
             rows.append(Row("planning", robot, "plan_swing_up, one 2 s horizon, interpreted", seconds, "s"))

@@ -146,13 +146,13 @@ def plan_swing_up(system: System, torque_limit=None, duration: float | None = No
     substeps = int(round(node_dt / dt))
     if substeps < 1 or abs(substeps * dt - node_dt) > 1e-9 * node_dt:
         raise InputError(f"node_dt = {node_dt} must be a whole multiple of dt = {dt}")
+    threads = thread_count(threads)
+    if method not in METHODS:
+        raise InputError(f"method must be one of {METHODS}, got {method!r}")
     q0 = system.hanging_configuration() if q0 is None else finite_vector(q0, system.n, "q0")
     v0 = np.zeros(system.n) if v0 is None else finite_vector(v0, system.n, "v0")
     goal = system.upright_configuration() if goal is None else finite_vector(goal, system.n, "goal")
     dynamics = symbolic_dynamics(system) if dynamics is None else dynamics
-    threads = thread_count(threads)
-    if method not in METHODS:
-        raise InputError(f"method must be one of {METHODS}, got {method!r}")
     problem = _Problem(system, dynamics, limit, dt, substeps, weights, np.r_[q0, v0], goal, threads, method)
     if duration is not None:
         plan = problem.solve(positive_number(duration, "duration"), None)
