@@ -25,7 +25,7 @@ from underact import (
 from underact.exceptions import InputError, SimulationError, UnderactWarning
 from underact.planning import plan_swing_up
 from underact.simulation import simulate_batch
-from underact.simulation.compiled import compiled_program
+from underact.simulation.compiled import MODE_NAMES, compiled_program
 from underact.studies.perturbations import Plant
 
 SYSTEMS = {name: ua.load(URDF / f"{name}.urdf") for name in
@@ -276,3 +276,113 @@ def test_a_progress_bar_splits_the_run_without_changing_it():
     np.testing.assert_array_equal(whole.q, split.q)
     np.testing.assert_array_equal(whole.tau, split.tau)
     assert controller.switch_times == switches
+
+
+# -- one compiled crossing per call from Python (CompiledController) -----------
+
+
+def assert_same_calls(system, controller, trajectory):
+    """The compiled controller's calls along a trajectory equal the controller's
+    own, call by call (torque, mode, saturation count: a switch at the same
+    call), with the same state after."""
+    compiled = ua.CompiledController(controller)
+    controller.reset()
+    for t, q, v in zip(trajectory.t, trajectory.q, trajectory.v):
+        np.testing.assert_allclose(compiled(t, q, v), controller(t, q, v), rtol=0, atol=1e-9, err_msg=f"t = {t}")
+        assert compiled.saturation_count == controller.saturation_count, t
+        # the compiled loop's mode names: a law that only swings up reports "swing-up"
+        assert compiled.mode == MODE_NAMES[int(controller.mode == "balance")], t
+    expected, kept = snapshot(controller), snapshot(compiled.controller)
+    assert kept.keys() == expected.keys()
+    for name, value in expected.items():
+        if name != "mode":
+            np.testing.assert_allclose(np.asarray(kept[name], float), np.asarray(value, float), rtol=0, atol=1e-9,
+                                       err_msg=name)
+    np.testing.assert_array_equal(compiled.peak_demand, kept["peak_demand"])
+    return compiled
+
+
+@pytest.mark.parametrize("robot", ["acrobot", "pendubot", "gymnast"])
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_a_compiled_call_equals_the_controllers_own_call(robot, name):
+    system = SYSTEMS[robot]
+    controller = built_in(name, system, None)
+    trajectory = ua.simulate(system, controller, *start(system), duration=1.0, method="python")
+    compiled = assert_same_calls(system, controller, trajectory)
+    if name != "supervisor-switch":  # the limit was reached: saturation is compared, not vacuous
+        assert compiled.saturation_count > 0
+
+
+@pytest.mark.parametrize(("robot", "method"), [("acrobot", "collocated"), ("acrobot", "noncollocated"),
+                                               ("realaigym_pendubot", "energy"), ("realaigym_acrobot", "optimized")])
+def test_compiled_calls_of_a_whole_swing_up_switch_as_the_controller(robot, method, plan):
+    system = SYSTEMS[robot]
+    controller = recipe(robot, method, plan)
+    trajectory = ua.simulate(system, controller, *start(system, 0.01, 0.0), duration=15.0, dt=2e-3,
+                             method="python")
+    assert controller.mode == "balance"
+    compiled = assert_same_calls(system, controller, trajectory)
+    assert compiled.mode == "balance"
+    assert getattr(compiled.controller, "switch_times", None) == getattr(controller, "switch_times", None)
+
+
+def test_a_compiled_controller_resets_and_is_a_snapshot():
+    system = SYSTEMS["realaigym_pendubot"]
+    controller = ua.swing_up(system, "collocated")  # it saturates, then balances
+    compiled = ua.CompiledController(controller)
+    run = ua.simulate(system, controller, *start(system, 0.01, 0.0), duration=5.0, dt=2e-3)
+    states = list(zip(run.t, run.q, run.v))
+    first = [compiled(t, q, v) for t, q, v in states]
+    assert compiled.saturation_count > 0 and compiled.mode == "balance"
+    compiled.reset()
+    assert compiled.saturation_count == 0 and compiled.mode == "swing-up"
+    np.testing.assert_array_equal(compiled.peak_demand, 0.0)
+    np.testing.assert_array_equal([compiled(t, q, v) for t, q, v in states], first)
+    controller.swing_up.kp[:] = 0.0  # a change after building is not seen
+    controller.balance.K = np.zeros_like(controller.balance.K)
+    compiled.reset()
+    t, q, v = states[0]
+    strided = np.repeat(q, 2)[::2], np.repeat(v, 2)[::2]  # views that are not contiguous take the dispatcher
+    assert not strided[0].flags.c_contiguous
+    np.testing.assert_array_equal(compiled(t, *strided), first[0])
+    with pytest.raises(InputError, match="snapshot: set 'threshold' on the controller"):
+        compiled.threshold = 1.0
+    with pytest.raises(InputError, match=r"q .*2|shape"):
+        compiled(0.0, [0.1], [0.0])
+
+
+def test_a_compiled_controller_runs_in_the_compiled_loop_and_keeps_its_state():
+    system = SYSTEMS["acrobot"]
+    controller = recipe("acrobot", "collocated")
+    compiled = ua.CompiledController(controller)
+    q0, v0 = start(system, 0.01, 0.0)
+    assert compiled_program(compiled, system, "compiled") is not None
+    a = ua.simulate(system, compiled, q0, v0, duration=12.0)
+    b = ua.simulate(system, controller, q0, v0, duration=12.0)
+    np.testing.assert_array_equal(a.q, b.q)
+    assert compiled.mode == "balance" and compiled.controller.switch_times == controller.switch_times != []
+    assert compiled.saturation_count == controller.saturation_count
+    # the next call goes on from the run's state: balancing, no switch back
+    np.testing.assert_allclose(compiled(12.0, a.q[-1], a.v[-1]), controller(12.0, a.q[-1], a.v[-1]), atol=1e-9)
+    assert compiled.mode == controller.mode == "balance"
+
+
+def test_only_controllers_with_a_compiled_form_compile():
+    system = SYSTEMS["acrobot"]
+    clock = CollocatedPFL(system, TimeReference(lambda t: (np.sin(t), np.cos(t), -np.sin(t)), 1))
+    with pytest.raises(InputError, match="has no compiled form"):
+        ua.CompiledController(clock)
+    with pytest.raises(InputError, match="takes an underact Controller"):
+        ua.CompiledController(lambda t, q, v: [0.0])
+
+
+def test_a_compiled_near_singular_call_warns_once():
+    system = SYSTEMS["acrobot"]
+    compiled = ua.CompiledController(NonCollocatedPFL(system, kp=20.0, kd=8.0, singular_tol=10.0))
+    with pytest.warns(UnderactWarning, match=r"M12 near-singular at t = 0.0000, q = \[0.1, 0.0\]") as caught:
+        for k in range(5):
+            compiled(0.001 * k, np.array([0.1, 0.0]), np.zeros(2))
+    assert len([w for w in caught if "near-singular" in str(w.message)]) == 1
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert compiled.controller.singular_count == 5

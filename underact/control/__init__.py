@@ -4,6 +4,7 @@ outer loops; and the swing-up recipe that assembles them."""
 
 from .base import Controller
 from .collocated import CollocatedPFL
+from .compiled import CompiledController
 from .energy_pfl import EnergyPFL
 from .estimation import DelayCompensator, StateEstimator
 from .lqr import LQR
@@ -29,6 +30,7 @@ __all__ = [
     "EnergyPFL",
     "LQR",
     "Supervisor",
+    "CompiledController",
     "Reference",
     "ConstantReference",
     "TimeReference",

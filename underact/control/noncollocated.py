@@ -156,9 +156,7 @@ class NonCollocatedPFL(ModelBasedController):
                 f"(sigma_min = {np.sqrt(max(smallest, 0.0)):.3g} < {self.singular_tol:.3g})"
             )
         if self.singular_count == 0:
-            warnings.warn(
-                f"M12 near-singular at t = {t:.4f}, q = {q.tolist()}: using a damped "
-                "pseudo-inverse (q1dd only approximates v1)", UnderactWarning, stacklevel=6)
+            warn_near_singular(t, q, stacklevel=7)
         self.singular_count += count
 
     def law(self, t, q, v, M, bias):
@@ -208,3 +206,9 @@ class NonCollocatedPFL(ModelBasedController):
     def __repr__(self) -> str:
         return (f"NonCollocatedPFL({self.reference!r}, kp={self.kp.tolist()}, kd={self.kd.tolist()}, "
                 f"outer_loop={self.outer_loop!r}{self._limit_repr()})")
+
+
+def warn_near_singular(t: float, q: np.ndarray, stacklevel: int) -> None:
+    """The warning of the first near-singular call since a reset, at time ``t`` and state ``q``."""
+    warnings.warn(f"M12 near-singular at t = {t:.4f}, q = {q.tolist()}: using a damped pseudo-inverse "
+                  "(q1dd only approximates v1)", UnderactWarning, stacklevel=stacklevel)
