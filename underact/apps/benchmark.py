@@ -25,7 +25,15 @@ import numpy as np
 import pinocchio as pin
 
 from .._files import write_json as write_json_file
-from ..control import LQR, ArctanReference, CollocatedPFL, NonCollocatedPFL, Supervisor, swing_up
+from ..control import (
+    LQR,
+    ArctanReference,
+    CollocatedPFL,
+    CompiledController,
+    NonCollocatedPFL,
+    Supervisor,
+    swing_up,
+)
 from ..model import models
 from ..model.batch import BatchDynamics
 from ..model.system import System, load
@@ -275,7 +283,8 @@ def batched_swing_ups(system: System, runs: int, duration: float, method: str) -
 def drake_rows(quick: bool) -> list[Row]:
     """Drake's AcrobotSpongController and Simulator beside underact's recipe
     (``swing_up``) in the same run, when pydrake is importable: the
-    controller called from Python, one 10 s swing-up, and 1,000 of them
+    controller called from Python (as it is, and as a
+    :class:`~underact.control.compiled.CompiledController`), one 10 s swing-up, and 1,000 of them
     (Drake one by one, underact's batch), with underact / Drake as ratios.
 
     Drake's acrobot is its own model (Spong's 1995 parameters, theta1 = 0
@@ -319,6 +328,8 @@ def drake_rows(quick: bool) -> list[Row]:
     recipe = swing_up(system)
     q, v = np.array([0.1, 0.2]), np.zeros(2)
     ours_call = median_call_time(lambda: recipe(0.0, q, v), calls)
+    compiled = CompiledController(recipe)
+    compiled_call = median_call_time(lambda: compiled(0.0, q, v), calls)
     q0 = system.hanging_configuration() + 0.05
 
     def one_swing_up():
@@ -327,6 +338,8 @@ def drake_rows(quick: bool) -> list[Row]:
     ours_one = median_call_time(one_swing_up, calls=1, repeats=3 if quick else 15)
     ours_many = batched_swing_ups(system, runs, 10.0, "compiled")
     pairs = (("recipe controller, one call from Python", ours_call * 1e6, drake_call * 1e6, "us"),
+             ("recipe controller as a CompiledController, one call from Python", compiled_call * 1e6,
+              drake_call * 1e6, "us"),
              ("one 10 s swing-up, wall time", ours_one, drake_one, "s"),
              (f"{runs} x 10 s swing-ups (underact batched, Drake one by one), wall time", ours_many, drake_many, "s"))
     return [Row("drake", "acrobot", what, ours, unit, drake, ours / drake) for what, ours, drake, unit in pairs]
