@@ -11,8 +11,8 @@ from .._kernels.saturation import saturate_in_place
 from ..exceptions import InputError
 from ..model.system import System, check_system
 
-__all__ = ["Controller", "ModelBasedController", "as_gain", "as_torque_limit", "angle_flags", "stacked",
-           "checked_states"]
+__all__ = ["Controller", "ModelBasedController", "SwitchingController", "as_gain", "as_torque_limit", "angle_flags",
+           "stacked", "checked_states"]
 
 FLOAT = np.dtype(float)
 
@@ -234,6 +234,66 @@ class Controller(ABC):
 
     def _limit_repr(self) -> str:
         return "" if self.torque_limit is None else f", torque_limit={self.torque_limit.tolist()}"
+
+
+class SwitchingController(Controller):
+    """A controller that runs one of its :attr:`parts` at a time, each
+    saturating with its own limit: the limit shown is the first part's,
+    the saturation count and peak demand those of all parts together.
+
+    Parameters
+    ----------
+    **parts
+        Each part by its argument name, as ``(controller, kind, what)``:
+        ``controller`` must be a ``kind`` (``what`` says which, for the
+        error), and all must share one System.
+
+    Raises
+    ------
+    InputError
+        A part is not of its kind, or the parts are on different Systems.
+    """
+
+    def __init__(self, **parts: tuple[object, type, str]) -> None:
+        for name, (controller, kind, what) in parts.items():
+            if not isinstance(controller, kind):
+                raise InputError(f"{name} must be {what}, got {type(controller).__name__}")
+        systems = {id(controller.system) for controller, _, _ in parts.values()}
+        if len(systems) > 1:
+            raise InputError(f"{' and '.join(parts)} controllers must share one System")
+        super().__init__(next(iter(parts.values()))[0].system)
+
+    @property
+    def parts(self) -> tuple[Controller, ...]:
+        """The controllers switched between."""
+        raise NotImplementedError
+
+    @property
+    def torque_limit(self):
+        """The first part's limit (informative: each part applies its own)."""
+        return self.parts[0].torque_limit
+
+    @torque_limit.setter
+    def torque_limit(self, value) -> None:  # limits live in the parts
+        pass
+
+    @property
+    def saturation_count(self) -> int:
+        return sum(part.saturation_count for part in self.parts)
+
+    @saturation_count.setter
+    def saturation_count(self, value) -> None:
+        pass
+
+    @property
+    def peak_demand(self) -> np.ndarray:
+        """The parts' largest peak unclipped |tau| (zero for one without a
+        limit, which tracks none)."""
+        return np.maximum.reduce([part.peak_demand for part in self.parts])
+
+    @peak_demand.setter
+    def peak_demand(self, value) -> None:  # kept by the parts
+        pass
 
 
 class ModelBasedController(Controller):

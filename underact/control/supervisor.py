@@ -10,7 +10,7 @@ from .._checks import nonnegative_number, positive_number
 from .._kernels.programs import SWITCH_TIMES, SupervisorProgram
 from ..exceptions import InputError, UnderactWarning
 from ..model.scales import natural_frequency
-from .base import Controller
+from .base import Controller, SwitchingController
 from .lqr import LQR
 
 __all__ = ["Supervisor", "HANDOVERS"]
@@ -19,7 +19,7 @@ __all__ = ["Supervisor", "HANDOVERS"]
 HANDOVERS = ("switch", "carry")
 
 
-class Supervisor(Controller):
+class Supervisor(SwitchingController):
     """Run ``swing_up`` until the state enters the LQR basin, then ``balance``.
 
     The basin is ``x^T S x < threshold`` with S the balance controller's
@@ -75,14 +75,8 @@ class Supervisor(Controller):
     def __init__(self, swing_up: Controller, balance: LQR, threshold: float,
                  exit_threshold: float | None = None, earliest: float = 0.0, handover: str = "switch",
                  decay: float | None = None) -> None:
-        if not isinstance(swing_up, Controller):
-            raise InputError(f"swing_up must be an underact Controller (e.g. CollocatedPFL), got {swing_up!r}")
-        if not isinstance(balance, LQR):
-            raise InputError(f"balance must be an LQR (its cost-to-go defines the basin), "
-                             f"got {type(balance).__name__}")
-        if swing_up.system is not balance.system:
-            raise InputError("swing_up and balance controllers must share one System")
-        super().__init__(swing_up.system)
+        super().__init__(swing_up=(swing_up, Controller, "an underact Controller (e.g. CollocatedPFL)"),
+                         balance=(balance, LQR, "an LQR (its cost-to-go defines the basin)"))
         self.swing_up = swing_up
         self.balance = balance
         self.threshold = positive_number(threshold, "threshold")
@@ -104,31 +98,9 @@ class Supervisor(Controller):
         self.switch_times: list[float] = []
 
     @property
-    def torque_limit(self):
-        """The swing-up's limit (informative: each wrapped controller applies its own)."""
-        return self.swing_up.torque_limit
-
-    @torque_limit.setter
-    def torque_limit(self, value) -> None:  # limits live in the wrapped controllers
-        pass
-
-    @property
-    def saturation_count(self) -> int:
-        return self.swing_up.saturation_count + self.balance.saturation_count
-
-    @saturation_count.setter
-    def saturation_count(self, value) -> None:
-        pass
-
-    @property
-    def peak_demand(self) -> np.ndarray:
-        """The larger of the wrapped controllers' peak unclipped |tau| (zero
-        for one without a limit, which tracks none)."""
-        return np.maximum(self.swing_up.peak_demand, self.balance.peak_demand)
-
-    @peak_demand.setter
-    def peak_demand(self, value) -> None:  # kept by the wrapped controllers
-        pass
+    def parts(self) -> tuple[Controller, Controller]:
+        """The swing-up and balance controllers."""
+        return self.swing_up, self.balance
 
     def next_balancing(self, cost, balancing):
         """Whether to balance next, from the cost-to-go and whether balancing now
