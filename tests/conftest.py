@@ -21,6 +21,12 @@ def pendubot() -> ua.System:
     return ua.load(URDF / "pendubot.urdf", gravity=9.8)
 
 
+@pytest.fixture(scope="session")
+def realaigym_acrobot() -> ua.System:
+    """RealAIGym's acrobot (design C.1 model 1.0), bundled."""
+    return ua.load(ua.models.path("realaigym_acrobot"))
+
+
 @pytest.fixture
 def weak_acrobot(tmp_path) -> ua.System:
     """The Acrobot with I2 = 0.2 < m2 lc2 (l1 - lc2) = 0.25: strong inertial

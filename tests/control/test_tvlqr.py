@@ -14,11 +14,6 @@ from underact.model.resources import example_robot_data_urdf
 
 
 @pytest.fixture(scope="module")
-def realaigym_acrobot():
-    return ua.load(ua.models.path("realaigym_acrobot"))
-
-
-@pytest.fixture(scope="module")
 def tvlqr(realaigym_acrobot):
     return ua.swing_up(realaigym_acrobot, method="optimized", torque_limit=6.0)
 

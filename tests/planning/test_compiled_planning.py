@@ -17,11 +17,6 @@ from underact.planning import cached_compiler
 needs_a_compiler = pytest.mark.skipif(not (shutil.which("gcc") or shutil.which("cc")), reason="no C compiler")
 
 
-@pytest.fixture(scope="module")
-def realaigym_acrobot():
-    return ua.load(ua.models.path("realaigym_acrobot"))
-
-
 def cache_files(folder):
     return {path.name: path.stat().st_mtime_ns for path in folder.rglob("*")}
 

@@ -17,11 +17,6 @@ LIMIT = 6.0
 
 
 @pytest.fixture(scope="module")
-def realaigym_acrobot():
-    return ua.load(ua.models.path("realaigym_acrobot"))
-
-
-@pytest.fixture(scope="module")
 def plan(realaigym_acrobot):
     return ua.plan_swing_up(realaigym_acrobot, torque_limit=LIMIT)
 
