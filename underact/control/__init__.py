@@ -9,6 +9,7 @@ from .energy_pfl import EnergyPFL
 from .estimation import DelayCompensator, StateEstimator
 from .lqr import LQR
 from .noncollocated import NonCollocatedPFL
+from .recovery import Recovery
 from .references import (
     ArctanReference,
     ConstantReference,
@@ -30,6 +31,7 @@ __all__ = [
     "EnergyPFL",
     "LQR",
     "Supervisor",
+    "Recovery",
     "CompiledController",
     "Reference",
     "ConstantReference",

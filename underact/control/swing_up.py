@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._checks import finite_number
+from .._checks import finite_number, positive_number
 from ..exceptions import InputError, TorqueLimitError
 from ..model.scales import natural_frequency, torque_scale
 from ..model.system import System, check_system
@@ -15,6 +15,7 @@ from .collocated import CollocatedPFL
 from .energy_pfl import EnergyPFL, coast_dissipation, coast_torque
 from .lqr import LQR
 from .noncollocated import NonCollocatedPFL
+from .recovery import Recovery
 from .references import EnergyShapingReference, HomoclinicReference, PlanReference
 from .supervisor import Supervisor
 from .tvlqr import TVLQR
@@ -128,6 +129,13 @@ REACH = 1.5
 #: transiently climb well past 4x (the Supervisor's default).
 EXIT_RATIO = 25.0
 
+#: A Recovery gives a plan up when the tracker's cost-to-go about it exceeds
+#: this many times the entry threshold: along a plan the cost-to-go of a
+#: state the tracker still brings back is larger than in balance. On the
+#: RealAIGym pendubot's model category, 10x, 25x and 60x kept 75.2, 77.1 and
+#: 78.1 % of the runs (docs/robustness.md).
+RECOVERY_RATIO = 60.0
+
 
 def swing_up(
     system: System,
@@ -137,6 +145,7 @@ def swing_up(
     plan=None,
     tracking: str = "tvlqr",
     handover: str = "carry",
+    recovery: str | None = None,
     **gains,
 ) -> Controller:
     """A swing-up controller that hands over to LQR balance at ``goal``.
@@ -156,7 +165,12 @@ def swing_up(
     (``tracking="pfl"``) or by non-collocated PFL (35) with the tracking
     outer loop (38) on its passive joints (``tracking="noncollocated"``,
     where the coupling (30) holds), handing over to a discrete LQR at the
-    plan's end.
+    plan's end. With ``recovery`` (TVLQR tracking only) a :class:`Recovery`
+    gives the plan up when the tracker's cost-to-go about it exceeds
+    ``exit_threshold`` (default :data:`RECOVERY_RATIO` times the entry
+    threshold; along the plan or in the balance after it) and
+    runs the swing-up of that method, with its defaults, from wherever the
+    robot is.
     ``energy``: :class:`EnergyPFL`, collocated PFL (11) whose outer loop
     makes ``Phi(E - E_goal) + 1/2 |q2dot|^2 + kp sum(1 - cos(q2 - q2*))``
     decay (Xin & Kaneda 2007; Fantoni, Lozano & Spong 2000): the passive
@@ -167,7 +181,8 @@ def swing_up(
     and torque scale ``M g L``, so the defaults fit a 20 cm robot and a 1 m
     one alike (the module constants say why each value). Override any of
     ``alpha``, ``kp``, ``kd``, ``energy_gain``, ``nudge``, ``threshold``,
-    ``exit_threshold``, ``Q``, ``R``.
+    ``exit_threshold``, ``Q``, ``R``, or ``torque_weight`` (R in units of
+    1 / (M g L)^2, default :data:`BALANCE_R`).
 
     Parameters
     ----------
@@ -195,6 +210,11 @@ def swing_up(
         How balance takes over from a Supervisor's swing-up: ``"carry"``
         (default: the last swing-up torque decays into the balance law, so
         the torque is continuous) or ``"switch"`` (a hard switch).
+    recovery
+        For ``optimized`` with ``"tvlqr"``: the method (``"collocated"``,
+        ``"noncollocated"`` or ``"energy"``) of the swing-up that takes
+        over once the plan is lost (default None: the plan is never given
+        up).
     **gains
         Overrides of the defaults (see above).
 
@@ -202,7 +222,8 @@ def swing_up(
     -------
     Controller
         A :class:`Supervisor`, or for ``optimized`` with ``"tvlqr"`` a
-        :class:`TVLQR` (which hands over to its LQR itself).
+        :class:`TVLQR` (which hands over to its LQR itself), or with
+        ``recovery`` a :class:`Recovery`.
 
     Raises
     ------
@@ -226,20 +247,25 @@ def swing_up(
     if tracking not in TRACKERS:
         raise InputError(f"tracking must be one of {TRACKERS}, got {tracking!r}")
     limit = as_torque_limit(system.effort_limit() if torque_limit is None else torque_limit, system)
+    if recovery is not None and (method != "optimized" or tracking != "tvlqr"):
+        raise InputError(f"recovery= is for method='optimized' with tracking='tvlqr', not method={method!r}"
+                         + (f" with tracking={tracking!r}" if method == "optimized" else ""))
     if method == "optimized":
-        return _optimized(system, goal, limit, plan, tracking, gains)
+        controller = _optimized(system, goal, limit, plan, tracking, gains)
+        return controller if recovery is None else _recovering(controller, recovery, goal, limit, gains)
     if method == "energy":
-        known = {*ENERGY_GAINS["passive-base"], "kick_direction", "threshold", "exit_threshold", "Q", "R", "decay"}
+        known = {*ENERGY_GAINS["passive-base"], "kick_direction", "threshold", "exit_threshold", "Q", "R",
+                 "torque_weight", "decay"}
     else:
-        known = {"alpha", "kp", "kd", "energy_gain", "nudge", "threshold", "exit_threshold", "Q", "R", "decay"}
+        known = {"alpha", "kp", "kd", "energy_gain", "nudge", "threshold", "exit_threshold", "Q", "R",
+                 "torque_weight", "decay"}
     unknown = set(gains) - known
     if unknown:
         raise InputError(f"unknown swing-up gains {sorted(unknown)}; known: {sorted(known)}")
     for name in ("energy_gain", "nudge"):  # named here: the references call them gain and nudge
         if name in gains:
             finite_number(gains[name], name)
-    R = gains.get("R", BALANCE_R * np.eye(system.n_active) / torque_scale(system) ** 2)
-    balance = LQR(system, goal=goal, Q=gains.get("Q"), R=R, torque_limit=limit)
+    balance = LQR(system, goal=goal, Q=gains.get("Q"), R=_balance_R(system, gains), torque_limit=limit)
     if limit is not None and np.any(np.abs(balance.tau_eq) > limit):
         raise TorqueLimitError(
             f"{system.source}: holding the goal needs |tau| = {np.abs(balance.tau_eq).tolist()} "
@@ -263,15 +289,14 @@ def swing_up(
 
 def _optimized(system: System, goal, limit, plan, tracking: str, gains: dict) -> Controller:
     """Plan (or load) a swing-up, track it, balance at its end."""
-    unknown = set(gains) - {"kp", "kd", "threshold", "exit_threshold", "Q", "R"}
+    unknown = set(gains) - {"kp", "kd", "threshold", "exit_threshold", "Q", "R", "torque_weight"}
     if unknown:
         raise InputError(f"unknown gains {sorted(unknown)} for the optimized swing-up")
     if plan is None:
         plan = plan_swing_up(system, torque_limit=limit, goal=goal)
     elif not isinstance(plan, SwingUpPlan):
         plan = SwingUpPlan.load(plan)
-    R = gains.get("R", BALANCE_R * np.eye(system.n_active) / torque_scale(system) ** 2)
-    tracker = TVLQR(system, plan, Q=gains.get("Q"), R=R, torque_limit=limit)
+    tracker = TVLQR(system, plan, Q=gains.get("Q"), R=_balance_R(system, gains), torque_limit=limit)
     if tracking == "tvlqr":
         return tracker
     bandwidth = TRACKING_BANDWIDTH * natural_frequency(system)
@@ -282,6 +307,25 @@ def _optimized(system: System, goal, limit, plan, tracking: str, gains: dict) ->
     threshold = gains.get("threshold", _default_threshold(tracker.balance, REACH))
     return Supervisor(follower, tracker.balance, threshold=threshold,
                       exit_threshold=gains.get("exit_threshold", EXIT_RATIO * threshold), earliest=plan.duration)
+
+
+def _balance_R(system: System, gains: dict) -> np.ndarray:
+    """The balance LQR's torque weight: ``R``, or ``torque_weight`` / (M g L)^2."""
+    if "R" in gains and "torque_weight" in gains:
+        raise InputError("give R or torque_weight, not both")
+    if "R" in gains:
+        return gains["R"]
+    weight = positive_number(gains.get("torque_weight", BALANCE_R), "torque_weight")
+    return weight * np.eye(system.n_active) / torque_scale(system) ** 2
+
+
+def _recovering(tracker: TVLQR, method: str, goal, limit, gains: dict) -> Recovery:
+    """The tracker, given up for the swing-up ``method`` once its plan is lost."""
+    if method not in METHODS or method == "optimized":
+        raise InputError(f"recovery must be one of {[m for m in METHODS if m != 'optimized']}, got {method!r}")
+    threshold = gains.get("threshold", _default_threshold(tracker.balance, REACH))
+    lost = gains.get("exit_threshold", RECOVERY_RATIO * threshold)
+    return Recovery(tracker, swing_up(tracker.system, method, torque_limit=limit, goal=goal), lost)
 
 
 def _collocated_defaults(system: System) -> dict:

@@ -86,6 +86,28 @@ class TVLQR(Controller):
         """``"swing-up"`` along the plan, ``"balance"`` once the LQR holds the goal."""
         return "balance" if self._balancing else "swing-up"
 
+    def value(self, t: float, q: np.ndarray, v: np.ndarray) -> float:
+        """The tracking cost-to-go ``(x - x_k)^T S_k (x - x_k)`` at the plan's
+        sample k held at time ``t`` (angle errors wrapped): how far the state
+        is from the plan, in the units the gains weigh it; after the plan's
+        end, the balance LQR's cost-to-go.
+
+        Parameters
+        ----------
+        t
+            Time (s).
+        q, v
+            Joint positions and velocities (n,), checked float arrays (rad,
+            rad/s, or m, m/s).
+
+        Returns
+        -------
+        float
+        """
+        k = self.plan.index(t)
+        error = np.concatenate([self.system.wrap(q - self.plan.q[k]), v - self.plan.v[k]])
+        return float(error @ self.S[k] @ error)
+
     def compute(self, t, q, v):
         k = self.plan.index(t)
         self._balancing = k >= self._steps
