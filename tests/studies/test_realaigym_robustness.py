@@ -259,3 +259,26 @@ def test_a_method_that_refuses_the_robot_is_reported_without_running():
     table = protocol.robustness(("pendubot",), ["noncollocated"], quick=True, executor=SerialExecutor(),
                                 progress=False)
     assert "passive joint at the base" in table["pendubot"]["noncollocated"]["refused"]
+
+
+def test_recovery_swings_the_pendubot_up_again_where_the_lost_plan_leaves_it_spinning():
+    """Link 2's inertia at 0.85 of nominal: the planned swing-up, tracked on
+    the nominal model, ends spinning; the same tracker given up for the
+    collocated swing-up balances by t = 10 s."""
+    recovering = "optimized (TVLQR) + recovery + estimator"
+    plain = protocol.ESTIMATED[recovering] | dict(recovery=None)
+    level = 4  # of linspace(0.75, 1.25, 21)
+    system = protocol._nominal("pendubot")
+    parameters = protocol.DoublePendulumParameters.of(system).edited("I2", protocol.MODEL_PARAMETERS["I2"][1][level])
+    plant = protocol.DoublePendulumPlant(system, parameters)
+    finals = {}
+    for label, arguments in (("plain", plain), ("recovering", protocol.ESTIMATED[recovering])):
+        controller = protocol.estimated(system, ua.swing_up(system, torque_limit=6.0, **arguments))
+        controller.reset()
+        run = ua.simulate(plant, controller, np.zeros(2), np.zeros(2), duration=protocol.DURATION, dt=DT)
+        finals[label] = (run.q[-1], run.v[-1], controller.inner)
+    assert not protocol.final_state_success(*finals["plain"][:2])
+    assert np.abs(finals["plain"][1][0]) > 10.0  # spinning
+    q, v, recovery = finals["recovering"]
+    assert protocol.final_state_success(q, v)
+    assert recovery.lost_at is not None and recovery.lost_at < 3.0 and recovery.mode == "balance"

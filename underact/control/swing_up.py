@@ -132,8 +132,8 @@ EXIT_RATIO = 25.0
 #: A Recovery gives a plan up when the tracker's cost-to-go about it exceeds
 #: this many times the entry threshold: along a plan the cost-to-go of a
 #: state the tracker still brings back is larger than in balance. On the
-#: RealAIGym pendubot's model category, 10x, 25x and 60x kept 75.2, 77.1 and
-#: 78.1 % of the runs (docs/robustness.md).
+#: RealAIGym pendubot's model category (torque weight 60), 10x, 25x and 60x
+#: kept 75.2, 77.1 and 78.1 % of the runs (docs/robustness.md).
 RECOVERY_RATIO = 60.0
 
 

@@ -61,7 +61,7 @@ from .perturbations import GaussianPushes, MeasurementDelay, TorqueNoise, Torque
 __all__ = ["DT", "DURATION", "TORQUE_LIMIT", "ROBOTS", "METHODS", "ESTIMATED", "MODEL_PARAMETERS", "CATEGORIES",
            "CATEGORY_ORDER",
            "PUBLISHED_ROBUSTNESS", "DoublePendulumParameters", "DoublePendulumPlant", "ProtocolRun",
-           "protocol_runs", "run_protocol_item", "final_state_success", "push_pulses", "category_scores",
+           "protocol_runs", "run_protocol_item", "estimated", "final_state_success", "push_pulses", "category_scores",
            "refusal", "robustness"]
 
 #: The protocol's step (s), duration (s) and limit on the active joint (N m).
@@ -78,10 +78,16 @@ METHODS = {
     "optimized (PFL tracking)": dict(method="optimized", tracking="pfl"),
     "optimized (non-collocated tracking)": dict(method="optimized", tracking="noncollocated"),
 }
-#: Entries of the robustness protocol only: the recipe seen through a state estimator.
+#: Entries of the robustness protocol only: the recipe seen through a state
+#: estimator; the recovery entry gives a lost plan up for the collocated
+#: swing-up (:class:`~underact.control.Recovery`), with torque ten times
+#: dearer than the recipe's default in the tracking and balance (both
+#: chosen on this protocol itself: docs/robustness.md).
 ESTIMATED = {
     "energy + estimator": dict(method="energy"),
     "optimized (TVLQR) + estimator": dict(method="optimized", tracking="tvlqr"),
+    "optimized (TVLQR) + recovery + estimator": dict(
+        method="optimized", tracking="tvlqr", recovery="collocated", torque_weight=100.0),
 }
 #: The estimator's noise model: velocity noise (rad/s) and model error (in w0^2).
 ESTIMATOR_VELOCITY_NOISE, ESTIMATOR_ACCELERATION = 0.25, 1.0
@@ -336,10 +342,28 @@ def _controller(robot: str, method: str):
     system = _nominal(robot)
     if method in METHODS:
         return swing_up(system, torque_limit=TORQUE_LIMIT, **METHODS[method])
+    return estimated(system, swing_up(system, torque_limit=TORQUE_LIMIT, **ESTIMATED[method]))
+
+
+def estimated(system: System, controller) -> StateEstimator:
+    """``controller`` behind the estimator entries' :class:`StateEstimator`
+    (the protocol's step; velocity noise :data:`ESTIMATOR_VELOCITY_NOISE`,
+    model error :data:`ESTIMATOR_ACCELERATION` w0^2).
+
+    Parameters
+    ----------
+    system
+        The controller's model.
+    controller
+        The controller that gets the estimate.
+
+    Returns
+    -------
+    StateEstimator
+    """
     from ..model.scales import natural_frequency
 
-    inner = swing_up(system, torque_limit=TORQUE_LIMIT, **ESTIMATED[method])
-    return StateEstimator(inner, system, DT, velocity_noise=ESTIMATOR_VELOCITY_NOISE,
+    return StateEstimator(controller, system, DT, velocity_noise=ESTIMATOR_VELOCITY_NOISE,
                           acceleration_noise=ESTIMATOR_ACCELERATION * natural_frequency(system) ** 2)
 
 
