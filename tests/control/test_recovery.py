@@ -3,6 +3,8 @@ followed, the fallback for good once its cost-to-go says it is lost."""
 
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
 import pytest
 
@@ -131,3 +133,16 @@ def test_the_torque_weight_is_r_in_units_of_the_torque_scale(realaigym_acrobot, 
 def test_the_recipe_refuses_a_recovery_it_cannot_build(realaigym_acrobot, tracker, kwargs, match):
     with pytest.raises(InputError, match=match):
         ua.swing_up(realaigym_acrobot, torque_limit=6.0, plan=tracker.plan, **kwargs)
+
+
+def test_a_fallback_that_refuses_the_robot_refuses_it_before_planning(monkeypatch):
+    def no_planning(*args, **kwargs):
+        raise AssertionError("planned before the fallback was checked")
+
+    recipe = importlib.import_module("underact.control.swing_up")  # the module, not the function it exports
+    monkeypatch.setattr(recipe, "plan_swing_up", no_planning)
+    pendubot = ua.load(ua.models.path("realaigym_pendubot"))
+    with pytest.raises(InputError, match="passive joint at the base"):
+        ua.swing_up(pendubot, method="optimized", torque_limit=6.0, recovery="noncollocated")
+    with pytest.raises(InputError, match="recovery must be one of"):
+        ua.swing_up(pendubot, method="optimized", torque_limit=6.0, recovery="optimized")

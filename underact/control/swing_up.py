@@ -28,6 +28,8 @@ METHODS = ("collocated", "noncollocated", "energy", "optimized")
 #: active joints, or non-collocated PFL (35) with the tracking outer loop
 #: (38) on its passive joints (where the coupling (30) holds).
 TRACKERS = ("tvlqr", "pfl", "noncollocated")
+#: The swing-ups a lost plan can be given up for (``recovery=``): those that need no plan.
+FALLBACKS = ("collocated", "noncollocated", "energy")
 
 # Default gains, in the system's own scales (w0 = sqrt(g / L), M g L), so one
 # set serves the paper's 1 m Acrobot and Pendubot and a 20 cm, 0.5 kg one.
@@ -250,9 +252,13 @@ def swing_up(
     if recovery is not None and (method != "optimized" or tracking != "tvlqr"):
         raise InputError(f"recovery= is for method='optimized' with tracking='tvlqr', not method={method!r}"
                          + (f" with tracking={tracking!r}" if method == "optimized" else ""))
+    if recovery is not None and recovery not in FALLBACKS:
+        raise InputError(f"recovery must be one of {FALLBACKS}, got {recovery!r}")
     if method == "optimized":
+        # the fallback first: a robot it refuses is refused before the seconds of planning
+        fallback = None if recovery is None else swing_up(system, recovery, torque_limit=limit, goal=goal)
         controller = _optimized(system, goal, limit, plan, tracking, gains)
-        return controller if recovery is None else _recovering(controller, recovery, goal, limit, gains)
+        return controller if fallback is None else _recovering(controller, fallback, gains)
     if method == "energy":
         known = {*ENERGY_GAINS["passive-base"], "kick_direction", "threshold", "exit_threshold", "Q", "R",
                  "torque_weight", "decay"}
@@ -319,13 +325,10 @@ def _balance_R(system: System, gains: dict) -> np.ndarray:
     return weight * np.eye(system.n_active) / torque_scale(system) ** 2
 
 
-def _recovering(tracker: TVLQR, method: str, goal, limit, gains: dict) -> Recovery:
-    """The tracker, given up for the swing-up ``method`` once its plan is lost."""
-    if method not in METHODS or method == "optimized":
-        raise InputError(f"recovery must be one of {[m for m in METHODS if m != 'optimized']}, got {method!r}")
+def _recovering(tracker: TVLQR, fallback: Controller, gains: dict) -> Recovery:
+    """The tracker, given up for ``fallback`` once its plan is lost."""
     threshold = gains.get("threshold", _default_threshold(tracker.balance, REACH))
-    lost = gains.get("exit_threshold", RECOVERY_RATIO * threshold)
-    return Recovery(tracker, swing_up(tracker.system, method, torque_limit=limit, goal=goal), lost)
+    return Recovery(tracker, fallback, gains.get("exit_threshold", RECOVERY_RATIO * threshold))
 
 
 def _collocated_defaults(system: System) -> dict:
