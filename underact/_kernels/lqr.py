@@ -41,9 +41,8 @@ def _torque_rows(Q, V, goal, tau_eq, K, wrap, tau):
 
 
 @inlined
-def lqr_cost(q, v, goal, S, wrap, dx):
-    """The cost-to-go ``(x - x_eq)^T S (x - x_eq)``; ``dx`` (2n,) is a work buffer."""
-    _state_error(q, v, goal, wrap, dx)
+def _quadratic(S, dx):
+    """``dx^T S dx``."""
     cost = 0.0
     for i in range(dx.size):
         s = 0.0
@@ -51,6 +50,13 @@ def lqr_cost(q, v, goal, S, wrap, dx):
             s += S[i, j] * dx[j]
         cost += dx[i] * s
     return cost
+
+
+@inlined
+def lqr_cost(q, v, goal, S, wrap, dx):
+    """The cost-to-go ``(x - x_eq)^T S (x - x_eq)``; ``dx`` (2n,) is a work buffer."""
+    _state_error(q, v, goal, wrap, dx)
+    return _quadratic(S, dx)
 
 
 @kernel
@@ -118,19 +124,32 @@ class LQRLaw:
 
 
 @inlined
-def tracking_torque(q, v, q_ref, v_ref, tau_ref, K, wrap, dx, tau):
-    """``tau = tau_ref - K (x - x_ref)`` about a moving reference: angle
-    errors wrapped, velocity errors ``v - v_ref``."""
+def _tracking_error(q, v, q_ref, v_ref, wrap, dx):
+    """dx <- (q - q_ref, v - v_ref) with the angle errors wrapped."""
     n = q.size
     for j in range(n):
         error = q[j] - q_ref[j]
         dx[j] = wrap_angle(error) if wrap[j] else error
         dx[n + j] = v[j] - v_ref[j]
+
+
+@inlined
+def tracking_torque(q, v, q_ref, v_ref, tau_ref, K, wrap, dx, tau):
+    """``tau = tau_ref - K (x - x_ref)`` about a moving reference: angle
+    errors wrapped, velocity errors ``v - v_ref``."""
+    _tracking_error(q, v, q_ref, v_ref, wrap, dx)
     for i in range(tau.size):
         s = tau_ref[i]
         for j in range(dx.size):
             s -= K[i, j] * dx[j]
         tau[i] = s
+
+
+@kernel
+def _tracking_cost_one(q, v, q_ref, v_ref, S, wrap, dx):
+    """``(x - x_ref)^T S (x - x_ref)`` about a moving reference, as an entry from Python."""
+    _tracking_error(q, v, q_ref, v_ref, wrap, dx)
+    return _quadratic(S, dx)
 
 
 class TrackingLQRLaw:
@@ -139,19 +158,21 @@ class TrackingLQRLaw:
     Parameters
     ----------
     q_ref, v_ref
-        The trajectory's states at its samples (K, n).
+        The trajectory's states at its samples, the last included (K + 1, n).
     tau_ref
         Its torques (K, m).
     gains
-        One gain (m, 2n) per sample (K, m, 2n).
+        One gain (m, 2n) per sample but the last (K, m, 2n).
+    S
+        The cost-to-go matrix at every sample (K + 1, 2n, 2n).
     wrap
         Which joints are angles.
     """
 
     def __init__(self, q_ref: np.ndarray, v_ref: np.ndarray, tau_ref: np.ndarray, gains: np.ndarray,
-                 wrap: np.ndarray) -> None:
+                 S: np.ndarray, wrap: np.ndarray) -> None:
         self._q, self._v, self._tau = (np.ascontiguousarray(x) for x in (q_ref, v_ref, tau_ref))
-        self._K = np.ascontiguousarray(gains)
+        self._K, self._S = np.ascontiguousarray(gains), np.ascontiguousarray(S)
         self._wrap = wrap
         self._dx = np.empty(2 * q_ref.shape[1])
 
@@ -161,3 +182,6 @@ class TrackingLQRLaw:
         tracking_torque(q, v, self._q[k], self._v[k], self._tau[k], self._K[k], self._wrap, self._dx, tau)
         return tau
 
+    def cost(self, k: int, q: np.ndarray, v: np.ndarray) -> float:
+        """The cost-to-go about sample ``k`` (0 to K) for one checked state."""
+        return _tracking_cost_one(q, v, self._q[k], self._v[k], self._S[k], self._wrap, self._dx)

@@ -78,7 +78,7 @@ class TVLQR(Controller):
             self.K[k] = np.linalg.solve(Rd + BS @ B, BS @ A)
             S = Qd + A.T @ S @ (A - B @ self.K[k])
             S = self.S[k] = 0.5 * (S + S.T)
-        self._law = TrackingLQRLaw(plan.q[:-1], plan.v[:-1], plan.tau[:-1], self.K, angle_flags(system, np.arange(n)))
+        self._law = TrackingLQRLaw(plan.q, plan.v, plan.tau[:-1], self.K, self.S, angle_flags(system, np.arange(n)))
         self._steps = steps
 
     @property
@@ -104,9 +104,7 @@ class TVLQR(Controller):
         -------
         float
         """
-        k = self.plan.index(t)
-        error = np.concatenate([self.system.wrap(q - self.plan.q[k]), v - self.plan.v[k]])
-        return float(error @ self.S[k] @ error)
+        return self._law.cost(self.plan.index(t), q, v)
 
     def compute(self, t, q, v):
         k = self.plan.index(t)
