@@ -147,8 +147,9 @@ class CompiledController(Controller):
     def absorb(self, program, row: int = 0) -> None:
         for state, ran in zip(self._states, _state_arrays(program)):
             state[0] = ran[row]
-        self._last[0] = (self._last[0][0], 0)  # a new entry: the mirror takes the state at its next read
-        self._last[0] = (self._last[0][0], int(self.controller.mode == "balance"))
+        self._synced = None  # the mirror takes the absorbed state at its next read
+        balancing = self.controller.mode == "balance"
+        self._last[0] = (self._last[0][0], int(balancing))
         self._synced = self._last[0]
 
     def batch_torques(self, t, Q, V, dynamics, balancing):
