@@ -9,11 +9,14 @@ import numpy as np
 
 from ._jit import kernel
 
-__all__ = ["double_pendulum_accelerations"]
+__all__ = ["double_pendulum_kernel", "double_pendulum_accelerations"]
 
 
 @kernel
-def _accelerations(p, c1, s1, c2, s2, v, tau, out):
+def double_pendulum_kernel(p, c1, s1, c2, s2, v, tau, out):
+    """The accelerations into ``out`` (2,) from the parameters, cos and sin of
+    both angles, the velocities and both joints' torques (callable from
+    compiled code)."""
     m1, m2, l1, r1, r2, I1, I2, g, Ir, gr, b1, b2, cf1, cf2 = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7],
                                                                   p[8], p[9], p[10], p[11], p[12], p[13])
     s12 = s1 * c2 + c1 * s2
@@ -50,5 +53,5 @@ def double_pendulum_accelerations(parameters: np.ndarray, cos_sin: np.ndarray, v
         The accelerations (2,) (rad/s^2).
     """
     out = np.empty(2)
-    _accelerations(parameters, cos_sin[0], cos_sin[1], cos_sin[2], cos_sin[3], v, tau, out)
+    double_pendulum_kernel(parameters, cos_sin[0], cos_sin[1], cos_sin[2], cos_sin[3], v, tau, out)
     return out

@@ -31,18 +31,13 @@ from numba.extending import overload
 
 from .collocated import collocated_law
 from .energy import energy_torque
-from .integrators import all_finite, rk4_combine, rk4_stage
+from .integrators import all_finite
 from .lqr import lqr_cost, lqr_torque, tracking_torque
 from .noncollocated import noncollocated_law
 from .references import arctan_position, energy_shaping_position, interpolate
-from .rigid_body import (
-    RigidBody,
-    damped_aba,
-    mass_and_bias,
-    new_workspace,
-    potential_energy,
-)
+from .rigid_body import RigidBody, mass_and_bias, new_workspace, potential_energy
 from .saturation import saturate, scale
+from .stepping import rk4_steps
 
 __all__ = ["LQRProgram", "TVLQRProgram", "CollocatedProgram", "NonCollocatedProgram", "EnergyProgram",
            "SupervisorProgram", "ConstantRef", "ArctanRef", "EnergyShapingRef", "HomoclinicRef", "PlanRef",
@@ -486,15 +481,6 @@ def _supervisor(program, row, t, q, v, work, tau):
 # -- the closed loop ----------------------------------------------------------
 
 
-@numba.njit(inline="always", **_OPTIONS)
-def _accelerations(plant, active, q, v, tau, full, ws, out):
-    for i in range(full.size):
-        full[i] = 0.0
-    for i in range(active.size):
-        full[active[i]] = tau[i]
-    damped_aba(plant, q, v, full, ws, out)
-
-
 @numba.njit(**_ALLOCATING)
 def _run(plant, plant_active, program, row, q, v, tau, dt, first, steps, last, control_every, substeps,
          record_every, out_q, out_v, out_tau, out_mode, out_saturated):
@@ -513,8 +499,6 @@ def _loop(plant, plant_active, program, row, q, v, tau, dt, first, steps, last, 
     (updated in place); the end step's control and sample only when ``last``.
     Returns (-1, False), or the step at which the torque (True) or the state
     (False) stopped being finite."""
-    full, a1, a2, a3, a4 = stages[0], stages[1], stages[2], stages[3], stages[4]
-    q2, v2, q3, v3, q4, v4 = states[0], states[1], states[2], states[3], states[4], states[5]
     h = dt / substeps
     mode, clipped = SWING_UP, False
     for k in range(first, first + steps + 1):
@@ -536,16 +520,8 @@ def _loop(plant, plant_active, program, row, q, v, tau, dt, first, steps, last, 
             out_saturated[j] = clipped
         if end:
             break
-        for _ in range(substeps):  # the Python loop's rk4_step, stage by stage
-            _accelerations(plant, plant_active, q, v, tau, full, ws, a1)
-            rk4_stage(q, v, v, a1, 0.5 * h, q2, v2)
-            _accelerations(plant, plant_active, q2, v2, tau, full, ws, a2)
-            rk4_stage(q, v, v2, a2, 0.5 * h, q3, v3)
-            _accelerations(plant, plant_active, q3, v3, tau, full, ws, a3)
-            rk4_stage(q, v, v3, a3, h, q4, v4)
-            _accelerations(plant, plant_active, q4, v4, tau, full, ws, a4)
-            if not rk4_combine(q, v, v2, v3, v4, a1, a2, a3, a4, h, q, v):
-                return k + 1, False
+        if not rk4_steps(plant, plant_active, q, v, tau, h, substeps, stages, states, ws):
+            return k + 1, False
     return -1, False
 
 

@@ -2,7 +2,7 @@
 prediction over a measurement delay, each a wrapper around any controller.
 
 Both run the controller's own model forward with the torques the controller
-commanded (:func:`underact.model.integration.rk4_step`), so they compose:
+commanded (:class:`underact.model.integration.RK4Stepper`), so they compose:
 ``StateEstimator(DelayCompensator(controller, system, delay, dt), system, dt,
 velocity_noise=..., delay=delay)`` filters the delayed measurement and then
 predicts it to the present.
@@ -17,7 +17,7 @@ from scipy.linalg import solve_discrete_are
 
 from .._checks import nonnegative_number, positive_number
 from ..exceptions import InputError
-from ..model.integration import rk4_step
+from ..model.integration import RK4Stepper
 from ..model.scales import natural_frequency
 from ..model.system import System, check_system
 from .wrapper import ControllerWrapper
@@ -41,15 +41,16 @@ class _ModelPrediction(ControllerWrapper):
         self.system = check_system(system)
         self.dt = positive_number(dt, "dt")
         self._kept = kept
-        self._stages = tuple(np.empty(system.n) for _ in range(6))
         self.restart()
 
     def restart(self) -> None:
+        # the model as it is now (a stepper is a snapshot of it)
+        self._stepper = RK4Stepper(self.system)
         # before the start the plant rests at its initial state with no torque
         self.commanded = deque([np.zeros(self.system.n_active)] * self._kept, maxlen=max(self._kept, 1))
 
     def _step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        q, v, _ = rk4_step(self.system, q, v, tau, self.dt, self._stages)
+        q, v, _ = self._stepper.step(q, v, tau, self.dt)
         return q, v
 
     def _command(self, t, q, v) -> np.ndarray:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -546,6 +547,26 @@ class System:
             (:class:`~underact.model.tree.KinematicTree`).
         """
         return rigid_body(kinematic_tree(self.model))
+
+    def compiled_dynamics(self) -> NamedTuple | None:
+        """The plant of the compiled RK4 step
+        (:class:`~underact.model.integration.RK4Stepper`): the model's
+        :meth:`rigid_body`, read now; None when a subclass has forward
+        dynamics of its own (it overrides :meth:`accelerations` and not this
+        method) or the model has a joint the compiled kernels do not support,
+        so the step takes :meth:`accelerations` from Python.
+
+        Returns
+        -------
+        NamedTuple or None
+            A plant of :mod:`underact._kernels.stepping`, or None.
+        """
+        if type(self).accelerations is not System.accelerations:
+            return None
+        try:
+            return self.rigid_body()
+        except ModelError:
+            return None
 
     def linearize(self, q, v, tau) -> tuple[np.ndarray, np.ndarray]:
         """Continuous-time linearization xdot = A dx + B dtau at ``(q, v, tau)``.

@@ -7,7 +7,7 @@ import numpy as np
 from .._kernels.integrators import all_finite
 from .._kernels.programs import run
 from ..exceptions import InputError, SimulationError
-from ..model.integration import rk4_step
+from ..model.integration import RK4Stepper, rk4_step
 from ..model.system import System, check_system
 from .checks import check_controller, check_steps
 from .compiled import MODE_NAMES, compiled_program
@@ -135,7 +135,7 @@ def _python_loop(system, controller, program, q, v, dt, steps, control_every, su
     saturated = np.zeros(steps + 1, dtype=bool)
     h = dt / substeps
     tau = np.zeros(m)
-    stages = tuple(np.empty(n) for _ in range(6))  # the RK4 stages' states, reused every step
+    stepper = RK4Stepper(system)
     bar = _progress_bar(steps, progress)
     for k in range(steps + 1):
         t = k * dt
@@ -153,8 +153,7 @@ def _python_loop(system, controller, program, q, v, dt, steps, control_every, su
         saturated[k] = saturated_now
         if k == steps:
             break
-        for _ in range(substeps):
-            q, v, finite = rk4_step(system, q, v, tau, h, stages)
+        q, v, finite = stepper.step(q, v, tau, h, substeps)
         if not finite:
             _close(bar)
             raise _state_error(t + dt, t, q_out[k], v_out[k], tau)

@@ -49,6 +49,7 @@ from pathlib import Path
 import numpy as np
 
 from .._kernels.double_pendulum import double_pendulum_accelerations
+from .._kernels.stepping import DoublePendulum
 from ..control import StateEstimator, swing_up
 from ..exceptions import InputError, SimulationError, UnderactError
 from ..model import models
@@ -243,6 +244,15 @@ class DoublePendulumPlant(System):
         self._full[self.active_index] = tau  # the passive entry stays zero
         cos_sin = q_pin if self.model.nq == 4 else np.ravel(np.column_stack([np.cos(q_pin), np.sin(q_pin)]))
         return double_pendulum_accelerations(self._parameters, cos_sin, v, self._full)
+
+    def compiled_dynamics(self) -> DoublePendulum:
+        """The same equations for the compiled RK4 step (:class:`~underact.model.integration.RK4Stepper`).
+
+        Returns
+        -------
+        DoublePendulum
+        """
+        return DoublePendulum(self._parameters.copy())
 
 
 # -- the runs -----------------------------------------------------------------
