@@ -38,32 +38,18 @@ class Handle(structref.StructRefProxy):
     """A program, its work buffers and its torque buffer, held by compiled
     code (built by :func:`new_handle`; Python sees only the pointer)."""
 
-
-structref.define_boxing(HandleType, Handle)
-
-
-def _assemble(program, work, tau):
-    """Stub: a handle of these three."""
+    def __new__(cls, program, work, tau):
+        return structref.StructRefProxy.__new__(cls, program, work, tau)
 
 
-@overload(_assemble)
-def _assemble_overload(program, work, tau):
-    handle_type = HandleType([("program", program), ("work", work), ("tau", tau)])
-
-    def assemble(program, work, tau):
-        handle = structref.new(handle_type)
-        handle.program = program
-        handle.work = work
-        handle.tau = tau
-        return handle
-    return assemble
+structref.define_proxy(Handle, HandleType, ["program", "work", "tau"])
 
 
 @numba.njit(cache=True)
 def new_handle(program, n, m):
     """A :class:`Handle` of ``program`` with the buffers of an n-joint model
     with m active joints; its calls update run 0 of the program's state."""
-    return _assemble(program, make_work(n), np.zeros(m))
+    return Handle(program, make_work(n), np.zeros(m))
 
 
 def near_singular_calls(program):
