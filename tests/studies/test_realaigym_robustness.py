@@ -14,6 +14,7 @@ import pytest
 
 import underact as ua
 from support import ROOT, URDF
+from underact.model.integration import rk4_step
 from underact.studies import realaigym as protocol
 from underact.studies.perturbations import GaussianPushes, MeasurementDelay, TorqueNoise, TorqueResponse
 
@@ -209,6 +210,25 @@ def test_the_estimator_converges_on_a_noisy_measurement_of_a_known_trajectory(ac
     assert np.all(rms < 0.5 * sigma)  # the filter takes more than half the noise out
     assert np.all(rms < 1.5 * estimator.velocity_std)  # and does as well as its own covariance says
     assert np.all(np.abs(error.mean(axis=0)) < 3 * rms / np.sqrt(len(error) / 50))  # no bias
+
+
+def test_an_update_is_the_model_prediction_plus_the_gains_times_the_wrapped_innovations(acrobot):
+    estimator = ua.StateEstimator(Constant(0.7), acrobot, DT, velocity_noise=0.2)
+    estimator.reset()
+    q0, v0 = np.array([3.1, -0.4]), np.array([1.5, -2.0])
+    estimator(0.0, q0, v0)  # the first measurement is the estimate; the torque 0.7 then acts
+    q_meas, v_meas = np.array([-3.1, -0.35]), np.array([1.4, -1.8])  # q1 across the +-pi seam
+    q_est, v_est = estimator.update(q_meas, v_meas)
+    # the prediction: one RK4 step on Pinocchio's ABA with the torque commanded
+    q_pred, v_pred, _ = rk4_step(acrobot, q0, v0, np.array([0.7]), DT, tuple(np.empty(2) for _ in range(6)))
+    dq = np.array([q_meas[0] + 2 * np.pi - q_pred[0], q_meas[1] - q_pred[1]])  # the innovation, wrapped
+    dv = v_meas - v_pred
+    K = estimator.gain
+    np.testing.assert_allclose(q_est, q_pred + K[:, 0, 0] * dq + K[:, 0, 1] * dv, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(v_est, v_pred + K[:, 1, 0] * dq + K[:, 1, 1] * dv, rtol=0, atol=1e-12)
+    assert abs(dq[0]) < 0.2  # the seam was crossed, not taken as a 6 rad error
+    with pytest.raises(ua.InputError, match=r"\(2,\) each, got \(3,\)"):
+        estimator.update(np.zeros(3), np.zeros(2))
 
 
 def test_delay_compensation_recovers_the_present_state_on_the_acrobot(acrobot, swing):

@@ -16,6 +16,7 @@ import numpy as np
 from scipy.linalg import solve_discrete_are
 
 from .._checks import nonnegative_number, positive_number
+from .._kernels.estimation import kalman_correction
 from ..exceptions import InputError
 from ..model.integration import RK4Stepper
 from ..model.scales import natural_frequency
@@ -176,7 +177,7 @@ class StateEstimator(_ModelPrediction):
         K = P @ np.linalg.inv(P + R)
         self.gain = np.broadcast_to(K, (system.n, 2, 2)).copy()
         self.velocity_std = np.full(system.n, np.sqrt(((np.eye(2) - K) @ P)[1, 1]))
-        self._is_angle = system.is_angle
+        self._is_angle = np.ascontiguousarray(system.is_angle, dtype=bool)
 
     def restart(self) -> None:
         super().restart()
@@ -201,12 +202,7 @@ class StateEstimator(_ModelPrediction):
         else:
             # the torque that acted over the last step of the measured state
             q_pred, v_pred = self._step(self.q, self.v, self.commanded[0])
-            dq = np.asarray(q, dtype=float) - q_pred
-            dq = np.where(self._is_angle, (dq + np.pi) % (2 * np.pi) - np.pi, dq)
-            dv = np.asarray(v, dtype=float) - v_pred
-            K = self.gain
-            self.q = q_pred + K[:, 0, 0] * dq + K[:, 0, 1] * dv
-            self.v = v_pred + K[:, 1, 0] * dq + K[:, 1, 1] * dv
+            self.q, self.v = kalman_correction(q_pred, v_pred, q, v, self.gain, self._is_angle)
         return self.q.copy(), self.v.copy()
 
     def __call__(self, t, q, v):
