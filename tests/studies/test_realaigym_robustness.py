@@ -271,6 +271,7 @@ def test_the_robustness_benchmark_quick_mode_writes_every_category(tmp_path):
     scores = result["robustness"]["acrobot"]["energy (collocated)"]
     assert set(scores) == {*protocol.CATEGORY_ORDER, "overall"}
     assert "History SAC" in done.stdout and "overall" in done.stdout
+    assert result["wall_time_s"] > 0 and result["journal"] is None and "wall time:" in done.stdout
 
 
 def test_a_method_that_refuses_the_robot_is_reported_without_running():

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from collections.abc import Sequence
 from importlib.metadata import version
 
@@ -276,11 +277,16 @@ def _realaigym_robustness(args, robots) -> int:
     from .benchmark import machine_description
     from .realaigym import format_robustness
 
+    started = time.perf_counter()
     with executor_from(args.workers, args.scheduler, preload=(realaigym.__name__,)) as executor:
         table = realaigym.robustness(robots, args.methods, quick=args.quick, executor=executor, out=args.journal)
+    # the protocol's time target is on the whole job (runs resumed from a journal are not timed)
+    wall_time = time.perf_counter() - started
     print(format_robustness(table, args.quick))
+    print(f"wall time: {wall_time:.0f} s")
     if args.json:
-        result = {"machine": machine_description(), "quick": args.quick, "robustness": table}
+        result = {"machine": machine_description(), "quick": args.quick, "wall_time_s": round(wall_time, 1),
+                  "journal": args.journal, "robustness": table}
         print(f"json: {write_json(args.json, result)}")
     return 0
 
