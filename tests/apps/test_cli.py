@@ -113,13 +113,18 @@ def test_an_optimized_swing_up_saves_its_plan_and_a_saved_plan_is_tracked_again(
     assert "balanced:        yes" in first.stdout and plan.exists()
     again = underact("swingup", "realaigym_acrobot", "--method", "optimized", "--plan", plan, "--duration", "6")
     assert again.returncode == 0 and "balanced:        yes" in again.stdout
-    switch = [re.search(r"swing-up time:\s+(\S+)", done.stdout).group(1) for done in (first, again)]
-    assert switch[0] == switch[1]  # the plan's end, whichever tracker follows it
+    recovering = underact("swingup", "realaigym_acrobot", "--method", "optimized", "--plan", plan, "--recovery",
+                          "collocated", "--duration", "6")
+    assert recovering.returncode == 0 and "balanced:        yes" in recovering.stdout
+    assert "plan given up:   never" in recovering.stdout  # the model is the plant: the plan is followed
+    switch = [re.search(r"swing-up time:\s+(\S+)", done.stdout).group(1) for done in (first, again, recovering)]
+    assert switch[0] == switch[1] == switch[2]  # the plan's end, whichever tracker follows it
 
 
 @pytest.mark.parametrize("arguments, said", [
     (("--tracking", "pfl"), "--tracking: only with --method optimized"),
     (("--method", "optimized", "--plan", "p.npz", "--planning", "compiled"), "--plan gives a plan made already"),
+    (("--recovery", "energy"), "--recovery: only with --method optimized"),
 ])
 def test_optimized_only_flags_are_refused_elsewhere(arguments, said):
     done = underact("swingup", "realaigym_acrobot", *arguments)

@@ -20,7 +20,7 @@ import numpy as np
 
 from .._checks import positive_number
 from .._files import output_path, safe_name
-from ..control.swing_up import TRACKERS
+from ..control.swing_up import FALLBACKS, TRACKERS
 from ..exceptions import InputError, UnderactError
 from ..planning.jit import METHODS as PLANNING_METHODS
 
@@ -52,6 +52,9 @@ def build_parser() -> argparse.ArgumentParser:
     swing.add_argument("--tracking", choices=TRACKERS, default=None,
                        help="for --method optimized: follow the plan by time-varying LQR, collocated PFL or "
                        "non-collocated PFL (default: tvlqr)")
+    swing.add_argument("--recovery", choices=FALLBACKS, default=None,
+                       help="for --method optimized with TVLQR tracking: give the plan up once the robot no longer "
+                       "follows it and swing up by this method from there (default: never give it up)")
     swing.add_argument("--planning", choices=PLANNING_METHODS, default=None,
                        help="for --method optimized without --plan: evaluate the planner's intervals in CasADi's "
                        "interpreter, or compile them to C (cached; needs a C compiler) (default: interpreted)")
@@ -163,7 +166,8 @@ def run_info(args) -> int:
 def _optimized_arguments(args, system) -> dict:
     """swing_up's plan and tracking for --method optimized (planning now, unless --plan), else nothing."""
     given = [flag for flag, value in (("--plan", args.plan), ("--save-plan", args.save_plan),
-                                      ("--tracking", args.tracking), ("--planning", args.planning)) if value]
+                                      ("--tracking", args.tracking), ("--planning", args.planning),
+                                      ("--recovery", args.recovery)) if value]
     if args.method != "optimized":
         if given:
             raise InputError(f"{', '.join(given)}: only with --method optimized")
@@ -176,7 +180,7 @@ def _optimized_arguments(args, system) -> dict:
 
     plan = (SwingUpPlan.load(args.plan) if args.plan else
             plan_swing_up(system, torque_limit=args.torque_limit, method=args.planning or "interpreted"))
-    return {"plan": plan, "tracking": args.tracking or "tvlqr"}
+    return {"plan": plan, "tracking": args.tracking or "tvlqr", "recovery": args.recovery}
 
 
 def _step(args, optimized: dict) -> float:
@@ -209,6 +213,9 @@ def run_swingup(args) -> int:
     print(f"system:          {system}")
     print(f"method:          {args.method}")
     print(f"swing-up time:   {switch}")
+    if args.recovery:
+        lost = controller.lost_at
+        print(f"plan given up:   {'never' if lost is None else f'at {lost:.3f} s, {args.recovery} swing-up after'}")
     print(f"peak torque:     {np.round(result.peak_torque, 3).tolist()} N m")
     print(f"final error:     {result.final_error:.4g} rad")
     print(f"balanced:        {'yes' if result.success else 'no'}")
