@@ -30,8 +30,8 @@ from underact import ArctanReference, CollocatedPFL, load, models, swing_up
 from underact._kernels.integrators import rk4_combine, rk4_stage
 from underact.apps.benchmark import machine_description, median_call_time
 from underact.model.batch import BatchDynamics
+from underact.model.integration import RK4Stepper, rk4_step
 from underact.simulation.batch import control_batch, rk4_batch_step
-from underact.simulation.simulate import rk4_step
 
 ACROBOT = models.path("acrobot")
 
@@ -93,17 +93,19 @@ def swing_up_step(calls: int) -> str:
     wall = median_call_time(lambda: simulate(system, controller, q0, np.zeros(2), duration=duration, dt=1e-3,
                                              method="python"), calls=1, repeats=3)
     whole = wall / round(duration / 1e-3) * 1e6
+    stepper = RK4Stepper(system)
     pieces = [
         ("controller call (Supervisor, energy-shaping swing-up)", us(lambda: controller(0.0, q, v))),
-        ("4 x cos/sin of a stage's configuration", 4 * us(lambda: system.to_pinocchio(q))),
-        ("4 x pin.aba (System.accelerations)", 4 * us(lambda: system.accelerations(qp, v, tau))),
-        ("3 RK4 stage kernels and the combining kernel",
-         3 * us(lambda: rk4_stage(q, v, v, v, 5e-4, *out))
-         + us(lambda: rk4_combine(q, v, v, v, v, v, v, v, v, 1e-3, *out))),
+        ("the RK4 step, one compiled call (RK4Stepper)", us(lambda: stepper.step(q, v, tau, 1e-3))),
     ]
+    # what a plant without compiled dynamics steps with, from Python on Pinocchio
+    aba = 4 * us(lambda: system.accelerations(qp, v, tau)) + 4 * us(lambda: system.to_pinocchio(q))
+    kernels = (3 * us(lambda: rk4_stage(q, v, v, v, 5e-4, *out))
+               + us(lambda: rk4_combine(q, v, v, v, v, v, v, v, v, 1e-3, *out)))
     rk4 = us(lambda: rk4_step(system, q, v, tau, 1e-3, stages))
     title = (f"Single swing-up, per 1 ms step of the Python loop over {duration:g} s (10 us a step for 0.1 s; "
-             f"the RK4 step alone {rk4:.2f} us)")
+             f"a plant without compiled dynamics steps from Python in {rk4:.2f} us, of which 4 x pin.aba with "
+             f"their cos/sin {aba:.2f} us and the stage kernels {kernels:.2f} us)")
     return _table(title, ("simulate(...) wall time / steps", whole), pieces, "us")
 
 

@@ -7,13 +7,13 @@ import numpy as np
 from .._kernels.integrators import all_finite
 from .._kernels.programs import run
 from ..exceptions import InputError, SimulationError
-from ..model.integration import RK4Stepper, rk4_step
+from ..model.integration import RK4Stepper
 from ..model.system import System, check_system
 from .checks import check_controller, check_steps
 from .compiled import MODE_NAMES, compiled_program
 from .trajectory import Trajectory
 
-__all__ = ["simulate", "rk4_step"]
+__all__ = ["simulate"]
 
 
 def simulate(
