@@ -1,5 +1,6 @@
 """The compiled rigid-body kernels against Pinocchio: random trees (hypothesis)
-and every model the tests load."""
+and every model the tests load; the planar kernels on random planar trees
+and on the models that move in one plane."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from hypothesis import strategies as st
 
 import underact as ua
 from support import URDF
+from underact._kernels import dynamics, planar
 from underact._kernels import rigid_body as rb
 from underact.exceptions import ModelError
 from underact.model.resources import example_robot_data_urdf
@@ -135,30 +137,35 @@ def assert_close(actual: np.ndarray, expected: np.ndarray) -> None:
     np.testing.assert_allclose(actual, expected, rtol=0.0, atol=TOLERANCE * scale)
 
 
-def check_against_pinocchio(model: pin.Model, q, v, a, tau, depth_first: bool = True) -> None:
+def check_against_pinocchio(model: pin.Model, q, v, a, tau, depth_first: bool = True, kernels=rb) -> None:
+    """Every entry point of the dynamics kernels on the model's RigidBody
+    (``kernels`` rigid_body) or its PlanarBody (planar) against Pinocchio."""
     data = model.createData()
     q_pin = pinocchio_configuration(model, q)
     body = rb.rigid_body(kinematic_tree(model))
     ws = rb.workspace(body)
+    if kernels is planar:
+        body = planar.planar_body(body)
+        assert body is not None
     n = model.nv
     out, mass = np.empty(n), np.empty((n, n))
-    rb.mass_matrix(body, q, ws, mass)
+    dynamics.mass_matrix(body, q, ws, mass)
     assert_close(mass, pin.crba(model, data, q_pin) if depth_first else reference_mass_matrix(model, data, q_pin))
-    rb.nonlinear_effects(body, q, v, ws, out)
+    dynamics.nonlinear_effects(body, q, v, ws, out)
     assert_close(out, pin.nonLinearEffects(model, data, q_pin, v))
-    rb.generalized_gravity(body, q, ws, out)
+    dynamics.generalized_gravity(body, q, ws, out)
     assert_close(out, pin.computeGeneralizedGravity(model, data, q_pin))
-    rb.rnea(body, q, v, a, ws, out)
+    dynamics.rnea(body, q, v, a, ws, out)
     assert_close(out, pin.rnea(model, data, q_pin, v, a))
-    rb.aba(body, q, v, tau, ws, out)
+    dynamics.aba(body, q, v, tau, ws, out)
     assert_close(out, pin.aba(model, data, q_pin, v, tau))
-    rb.damped_aba(body, q, v, tau, ws, out)  # underact's convention: the URDF's damping opposes v
+    dynamics.damped_aba(body, q, v, tau, ws, out)  # underact's convention: the URDF's damping opposes v
     assert_close(out, pin.aba(model, data, q_pin, v, tau - model.damping * v))
     both = np.empty((n, n))
-    rb.mass_and_bias(body, q, v, ws, both, out)  # the controllers' one pass: M and h + phi
+    potential = dynamics.mass_and_bias(body, q, v, ws, both, out)  # the controllers' one pass: M, h + phi, V
     assert_close(both, mass)
     assert_close(out, pin.nonLinearEffects(model, data, q_pin, v))
-    np.testing.assert_allclose(rb.potential_energy(body, ws), pin.computePotentialEnergy(model, data, q_pin),
+    np.testing.assert_allclose(potential, pin.computePotentialEnergy(model, data, q_pin),
                                rtol=0, atol=TOLERANCE * max(1.0, abs(data.potential_energy)))
 
 
@@ -172,22 +179,96 @@ MODELS = [(URDF / f"{name}.urdf", None) for name in ua.models.names()] + [
     (example_robot_data_urdf("double_pendulum"), ["joint1"])]
 
 
+@pytest.mark.parametrize("kernels", [rb, planar], ids=["spatial", "planar"])
 @pytest.mark.parametrize(("path", "passive"), MODELS, ids=lambda item: getattr(item, "stem", ""))
-def test_kernels_equal_pinocchio_on_the_models_the_tests_load(path, passive):
+def test_kernels_equal_pinocchio_on_the_models_the_tests_load(path, passive, kernels):
     system = ua.load(path, passive=passive)
     assert system.rigid_body().parent.shape == (system.n,)
+    assert isinstance(system.compiled_body(), planar.PlanarBody)  # every model here moves in one plane
     rng = np.random.default_rng(0)
     for _ in range(5):
         n = system.n
         check_against_pinocchio(system.model, rng.uniform(-4, 4, n), rng.normal(size=n), rng.normal(size=n),
-                                rng.normal(size=n))
+                                rng.normal(size=n), kernels=kernels)
 
 
-def test_planar_chain_of_32_links():
+@pytest.mark.parametrize("kernels", [rb, planar], ids=["spatial", "planar"])
+def test_planar_chain_of_32_links(kernels):
     system = ua.models.planar_chain([1.0] * 32, [0.5] * 32, passive=[0])
     rng = np.random.default_rng(1)
     check_against_pinocchio(system.model, rng.uniform(-4, 4, 32), rng.normal(size=32), rng.normal(size=32),
-                            rng.normal(size=32))
+                            rng.normal(size=32), kernels=kernels)
+
+
+def planar_joint(kind: str, world_axis: np.ndarray, world_rotation: np.ndarray) -> pin.JointModel:
+    """A joint whose axis is ``world_axis`` once its frame has ``world_rotation``."""
+    axis = world_rotation.T @ world_axis
+    if kind == "revolute":
+        return pin.JointModelRevoluteUnaligned(axis)
+    if kind == "continuous":
+        return continuous_unaligned_joint(axis)
+    return pin.JointModelPrismaticUnaligned(axis)
+
+
+@st.composite
+def planar_cases(draw: st.DrawFn) -> Case:
+    """Trees of 1 to 12 joints moving in a random plane: random placements
+    (any rotation), each revolute axis along the plane's normal or against
+    it, each prismatic axis in the plane; inertias, levers and gravity with
+    out-of-plane parts, which must not change the joint-space dynamics."""
+    n = draw(st.integers(1, 12))
+    chain = draw(st.booleans())
+    kinds = ["revolute", *draw(st.lists(st.sampled_from(["revolute", "continuous", "prismatic"]), min_size=n - 1,
+                                        max_size=n - 1))]
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    normal = unit_vector(rng)
+    model, world = pin.Model(), [np.eye(3)]
+    for k, kind in enumerate(kinds):
+        parent = k if chain else int(rng.integers(0, k + 1))
+        placement = pin.SE3(random_rotation(rng), rng.normal(scale=0.5, size=3))
+        rotation = world[parent] @ placement.rotation
+        in_plane = np.cross(normal, unit_vector(rng))
+        direction = in_plane / np.linalg.norm(in_plane) if kind == "prismatic" else rng.choice([-1.0, 1.0]) * normal
+        joint_id = model.addJoint(parent, planar_joint(kind, direction, rotation), placement, f"joint{k}")
+        model.appendBodyToJoint(joint_id, random_inertia(rng), pin.SE3.Identity())
+        world.append(rotation)
+    model.armature = rng.uniform(0.0, 0.5, size=n)
+    model.damping = rng.uniform(0.0, 2.0, size=n)
+    model.gravity = pin.Motion(rng.normal(scale=5.0, size=3), np.zeros(3))
+    q = np.where(np.array(kinds) == "prismatic", rng.normal(size=n), rng.uniform(-4.0, 4.0, size=n))
+    return Case(model, chain, q, rng.normal(size=n), rng.normal(size=n), rng.normal(scale=5.0, size=n))
+
+
+@settings(max_examples=60, deadline=None)
+@given(planar_cases())
+def test_planar_kernels_equal_pinocchio_on_random_planar_trees(case):
+    check_against_pinocchio(case.model, case.q, case.v, case.a, case.tau, case.depth_first, kernels=planar)
+
+
+def two_joint_body(elbow: pin.JointModel) -> rb.RigidBody:
+    """A shoulder about y, then ``elbow`` 1 m below it."""
+    model = pin.Model()
+    model.addJoint(0, pin.JointModelRY(), pin.SE3.Identity(), "shoulder")
+    model.addJoint(1, elbow, pin.SE3(np.eye(3), np.array([0.0, 0.0, -1.0])), "elbow")
+    for joint in (1, 2):
+        model.appendBodyToJoint(joint, random_inertia(np.random.default_rng(joint)), pin.SE3.Identity())
+    return rb.rigid_body(kinematic_tree(model))
+
+
+@pytest.mark.parametrize(("in_plane", "off_plane"), [
+    (pin.JointModelRY(), pin.JointModelRevoluteUnaligned(np.array([1e-9, 1.0, 0.0]) / np.hypot(1e-9, 1.0))),
+    (pin.JointModelPX(), pin.JointModelPrismaticUnaligned(np.array([1.0, 1e-9, 0.0]) / np.hypot(1e-9, 1.0)))],
+    ids=["revolute", "prismatic"])
+def test_a_tree_off_one_plane_by_1e9_has_no_planar_reduction(in_plane, off_plane):
+    assert planar.planar_body(two_joint_body(in_plane)) is not None
+    assert planar.planar_body(two_joint_body(off_plane)) is None
+
+
+def test_a_tree_of_prismatic_joints_only_has_no_planar_reduction():
+    model = pin.Model()
+    model.addJoint(0, pin.JointModelPX(), pin.SE3.Identity(), "rail")
+    model.appendBodyToJoint(1, random_inertia(np.random.default_rng(0)), pin.SE3.Identity())
+    assert planar.planar_body(rb.rigid_body(kinematic_tree(model))) is None
 
 
 def test_axes_and_kinds_are_read_for_every_joint_type():

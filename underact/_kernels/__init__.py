@@ -5,7 +5,9 @@ about as much as a whole Pinocchio CRBA, and a control law written in numpy
 needs fifteen of them. The kernels here run the same equations in compiled
 loops instead, one module per concern: angles and coordinates, small dense
 linear algebra, the outer loops, each control law, the swing-up references,
-saturation and the RK4 integrator.
+saturation, the RK4 integrator, and the rigid-body dynamics (written once in
+``dynamics``, on spatial bodies from ``rigid_body`` or planar ones from
+``planar``).
 
 The readable layers never call a kernel with raw work buffers: each module
 that they use ends in small typed wrappers (classes that own their buffers

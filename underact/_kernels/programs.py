@@ -30,18 +30,23 @@ import numpy as np
 from numba.extending import overload
 
 from .collocated import collocated_law
+from .dynamics import mass_and_bias
 from .energy import energy_torque
 from .integrators import all_finite
 from .lqr import lqr_cost, lqr_torque, tracking_torque
 from .noncollocated import noncollocated_law
+from .planar import PlanarBody
 from .references import arctan_position, energy_shaping_position, interpolate
-from .rigid_body import RigidBody, mass_and_bias, new_workspace, potential_energy
+from .rigid_body import RigidBody, new_workspace
 from .saturation import saturate, scale
 from .stepping import rk4_steps
 
 __all__ = ["LQRProgram", "TVLQRProgram", "CollocatedProgram", "NonCollocatedProgram", "EnergyProgram",
            "SupervisorProgram", "ConstantRef", "ArctanRef", "EnergyShapingRef", "HomoclinicRef", "PlanRef",
            "SWITCH_TIMES", "control", "make_work", "run", "run_batch"]
+
+#: The controller's model in a program: spatial, or planar (see dynamics).
+Body = RigidBody | PlanarBody
 
 #: Switch times a Supervisor keeps per run.
 SWITCH_TIMES = 256
@@ -154,7 +159,7 @@ class CollocatedProgram(NamedTuple):
     indices, outer-loop kp, kd (m,), wrap, tracking, limit, state
     (rows, 1 + m), reference."""
 
-    body: RigidBody
+    body: Body
     passive: np.ndarray
     active: np.ndarray
     kp: np.ndarray
@@ -172,7 +177,7 @@ class NonCollocatedProgram(NamedTuple):
     wrap and use flag; state (rows, 3 + m): ..., near-singular calls, the
     time of the first."""
 
-    body: RigidBody
+    body: Body
     passive: np.ndarray
     active: np.ndarray
     kp: np.ndarray
@@ -194,7 +199,7 @@ class EnergyProgram(NamedTuple):
     the goal's active joints, limit, state (rows, 2 + m): ..., last energy
     deficit; the stroke reference (a ConstantRef for none)."""
 
-    body: RigidBody
+    body: Body
     passive: np.ndarray
     active: np.ndarray
     settings: np.ndarray
@@ -280,10 +285,12 @@ def _saturate(limit, state, row, tau, along_direction=False):
 
 @numba.njit(inline="always", **_OPTIONS)
 def _terms(body, q, v, work):
-    """M and the bias h + phi (damping included) of the controller's model at (q, v) into work."""
-    mass_and_bias(body, q, v, work.ws, work.M, work.bias)
+    """M and the bias h + phi (damping included) of the controller's model at (q, v) into work;
+    returns the potential energy at q."""
+    potential = mass_and_bias(body, q, v, work.ws, work.M, work.bias)
     for i in range(v.size):
         work.bias[i] += body.damping[i] * v[i]
+    return potential
 
 
 @numba.njit(inline="always", **_OPTIONS)
@@ -396,8 +403,7 @@ def _tvlqr(program, row, t, q, v, work, tau):
 def _collocated(program, row, t, q, v, work, tau):
     body, passive, active = program.body, program.passive, program.active
     l, m = passive.size, active.size
-    _terms(body, q, v, work)
-    potential = potential_energy(body, work.ws)
+    potential = _terms(body, q, v, work)
     reference(program.reference, body, passive, active, t, q, v, potential, work, m)
     collocated_law(q, v, work.M, work.bias, work.position, work.velocity, work.acceleration, program.kp,
                    program.kd, program.wrap, program.tracking, passive, active, work.r, work.A[:l, :l],
@@ -426,8 +432,7 @@ def _noncollocated(program, row, t, q, v, work, tau):
 def _energy(program, row, t, q, v, work, tau):
     body, passive, active = program.body, program.passive, program.active
     l, m = passive.size, active.size
-    _terms(body, q, v, work)
-    potential = potential_energy(body, work.ws)
+    potential = _terms(body, q, v, work)
     deficit = program.state[row, 1 + m]
     onset = (1.0 - deficit) ** 2
     for i in range(m):
@@ -534,7 +539,7 @@ def run(plant, plant_active, program, q, v, tau, dt, first, steps, last, control
     Parameters
     ----------
     plant
-        The simulated model (:class:`~underact._kernels.rigid_body.RigidBody`).
+        The simulated model (a plant of :mod:`~underact._kernels.stepping`).
     plant_active
         Its active joints (m,) int.
     program

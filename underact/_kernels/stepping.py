@@ -1,8 +1,9 @@
 """A plant's RK4 step in compiled code, from Python in one crossing.
 
 A *plant* is the forward dynamics of a simulated robot as a named tuple of
-arrays: a :class:`~underact._kernels.rigid_body.RigidBody` (any underact
-System: ABA with the URDF's damping) or a :class:`DoublePendulum`
+arrays: a :class:`~underact._kernels.rigid_body.RigidBody` or
+:class:`~underact._kernels.planar.PlanarBody` (any underact System: ABA
+with the URDF's damping) or a :class:`DoublePendulum`
 (RealAIGym's equations of motion). :func:`plant_accelerations` is one
 overloaded function whose implementation numba picks from the plant's
 type, as :func:`~underact._kernels.programs.control` does for controllers;
@@ -27,8 +28,10 @@ from numba.experimental import structref
 from numba.extending import overload
 
 from .double_pendulum import double_pendulum_kernel
+from .dynamics import damped_aba
 from .integrators import rk4_combine, rk4_stage
-from .rigid_body import RigidBody, damped_aba, new_workspace
+from .planar import PlanarBody
+from .rigid_body import RigidBody, new_workspace
 
 __all__ = ["DoublePendulum", "Stepper", "plant_accelerations", "rk4_steps", "new_stepper", "step",
            "vector_step"]
@@ -54,7 +57,7 @@ def plant_accelerations(plant, active, q, v, tau, full, ws, out):
 @overload(plant_accelerations, jit_options=_OPTIONS)
 def _plant_accelerations(plant, active, q, v, tau, full, ws, out):
     kind = getattr(plant, "instance_class", None)
-    if kind is RigidBody:
+    if kind is RigidBody or kind is PlanarBody:
         def rigid_body(plant, active, q, v, tau, full, ws, out):
             _full_torque(active, tau, full)
             damped_aba(plant, q, v, full, ws, out)

@@ -80,7 +80,7 @@ class CollocatedPFL(ModelBasedController):
         if reference is None:
             return None
         system, outer = self.system, self._outer
-        return CollocatedProgram(system.rigid_body(), system.passive_index, system.active_index, outer.kp, outer.kd,
+        return CollocatedProgram(system.compiled_body(), system.passive_index, system.active_index, outer.kp, outer.kd,
                                  outer.wrap, outer.tracking, self._limit(), self._state_rows(rows), reference)
 
     def reset(self) -> None:

@@ -205,7 +205,7 @@ class EnergyPFL(Controller):
         system = self.system
         state = self._state_rows(rows, 1)  # ..., the energy deficit of the last call
         state[:, -1] = 1.0
-        return EnergyProgram(system.rigid_body(), system.passive_index, system.active_index, self._settings,
+        return EnergyProgram(system.compiled_body(), system.passive_index, system.active_index, self._settings,
                              self.kick_direction, angle_flags(system, system.active_index), self._goal,
                              self._limit(), state, stroke, not self._constant)
 

@@ -183,7 +183,7 @@ class NonCollocatedPFL(ModelBasedController):
         posture = np.vstack([np.zeros(m) if self.posture is None else self.posture, self.posture_kp,
                              self.posture_kd])
         # state: ..., near-singular calls, the time of the first
-        return NonCollocatedProgram(system.rigid_body(), system.passive_index, system.active_index, outer.kp,
+        return NonCollocatedProgram(system.compiled_body(), system.passive_index, system.active_index, outer.kp,
                                     outer.kd, outer.wrap, outer.tracking, self._tol2, posture,
                                     angle_flags(system, system.active_index), self.posture is not None,
                                     self._limit(), self._state_rows(rows, 2), reference)

@@ -20,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from .._checks import check_vector, positive_number
+from .._kernels.planar import PlanarBody, planar_body
 from .._kernels.rigid_body import RigidBody, rigid_body
 from ..exceptions import AnnotationError, InputError, ModelError, SimulationError
 from .annotations import declared_active_joints, resolve_partition
@@ -548,10 +549,24 @@ class System:
         """
         return rigid_body(kinematic_tree(self.model))
 
+    def compiled_body(self) -> RigidBody | PlanarBody:
+        """The model as the compiled kernels run it: its planar reduction
+        (:class:`~underact._kernels.planar.PlanarBody`, the same dynamics
+        in 3-vectors, about a quarter of the arithmetic) when every joint
+        moves in one plane, as the Acrobot, the Pendubot and the gymnast
+        do; :meth:`rigid_body` otherwise. Read from the Pinocchio model now.
+
+        Returns
+        -------
+        RigidBody or PlanarBody
+        """
+        body = self.rigid_body()
+        return planar_body(body) or body
+
     def compiled_dynamics(self) -> NamedTuple | None:
         """The plant of the compiled RK4 step
         (:class:`~underact.model.integration.RK4Stepper`): the model's
-        :meth:`rigid_body`, read now; None when a subclass has forward
+        :meth:`compiled_body`, read now; None when a subclass has forward
         dynamics of its own (it overrides :meth:`accelerations` and not this
         method) or the model has a joint the compiled kernels do not support,
         so the step takes :meth:`accelerations` from Python.
@@ -564,7 +579,7 @@ class System:
         if type(self).accelerations is not System.accelerations:
             return None
         try:
-            return self.rigid_body()
+            return self.compiled_body()
         except ModelError:
             return None
 

@@ -180,8 +180,8 @@ def _compiled_batch(system, controller, program, Q, V, dt, steps, record_every, 
     out_q, out_v = np.empty(shape + (system.n,)), np.empty(shape + (system.n,))
     out_tau, out_mode = np.empty(shape + (system.n_active,)), np.zeros(shape, dtype=np.int8)
     saturated, failures = np.zeros(shape, dtype=bool), np.full(len(Q), -1, dtype=np.int64)
-    run_batch(system.rigid_body(), system.active_index, program, Q, V, dt, steps, record_every, out_q, out_v, out_tau,
-              out_mode, saturated, failures, threads)
+    run_batch(system.compiled_body(), system.active_index, program, Q, V, dt, steps, record_every, out_q, out_v,
+              out_tau, out_mode, saturated, failures, threads)
     failed = np.flatnonzero(failures >= 0)
     if failed.size:
         raise SimulationError(f"run {int(failed[0])} became non-finite at t = {failures[failed[0]] * dt:.6g} s")

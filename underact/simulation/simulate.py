@@ -100,7 +100,7 @@ def _compiled_loop(system, controller, program, q, v, dt, steps, control_every, 
     out_q, out_v, out_tau = np.empty((steps + 1, n)), np.empty((steps + 1, n)), np.empty((steps + 1, m))
     out_mode, saturated = np.zeros(steps + 1, dtype=np.int8), np.zeros(steps + 1, dtype=bool)
     tau = np.zeros(m)
-    plant, active = system.rigid_body(), system.active_index
+    plant, active = system.compiled_body(), system.active_index
     bar = _progress_bar(steps, progress)
     chunk = steps if bar is None else control_every * max(1, steps // 100 // control_every)
     first = 0
