@@ -35,13 +35,11 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from .dynamics import register_body
+from .dynamics import _OPTIONS, register_body
 from .rigid_body import REVOLUTE, RigidBody, Workspace
 
 __all__ = ["PlanarBody", "planar_body", "PLANAR_TOLERANCE"]
 
-# As in dynamics: no reference counting, no zero-division checks.
-_OPTIONS = {"cache": True, "error_model": "numpy", "_nrt": False}
 
 #: Largest deviation of a joint axis from the plane's (unit vectors) still taken as planar.
 PLANAR_TOLERANCE = 1e-12

@@ -26,13 +26,12 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from .dynamics import register_body
+from .dynamics import _OPTIONS, register_body
 
 __all__ = ["RigidBody", "Workspace", "rigid_body", "workspace", "new_workspace", "REVOLUTE"]
 
 REVOLUTE = 0
 
-_OPTIONS = {"cache": True, "error_model": "numpy", "_nrt": False}  # as in dynamics
 
 
 _inline = numba.njit(inline="always", **_OPTIONS)
