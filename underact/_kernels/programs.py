@@ -374,11 +374,24 @@ def control(program, row, t, q, v, work, tau):
     returns (mode code, whether the torque was clipped)."""
 
 
-@overload(control, jit_options=_OPTIONS)
+def inlined_control(program, row, t, q, v, work, tau):
+    """Stub: :func:`control` inlined into its caller (the closed loop)."""
+
+
+# A call between compiled functions passes each array of its tuples as its
+# own ~9 scalars: the loop's call of a Supervisor's program with the work
+# buffers (about 90 arrays) cost more than the law's arithmetic. So the loop
+# inlines its program; the programs' own calls of each other stay calls,
+# since inlining them too (all of a Supervisor's law in the loop) ran a 10 s
+# swing-up about 15 % faster but doubled the first compile (36 to 70 s).
 def _control(program, row, t, q, v, work, tau):
     kind = getattr(program, "instance_class", None)
     return {LQRProgram: _lqr, TVLQRProgram: _tvlqr, CollocatedProgram: _collocated,
             NonCollocatedProgram: _noncollocated, EnergyProgram: _energy, SupervisorProgram: _supervisor}.get(kind)
+
+
+overload(control, jit_options=_OPTIONS)(_control)
+overload(inlined_control, inline="always", jit_options=_OPTIONS)(_control)
 
 
 def _lqr(program, row, t, q, v, work, tau):
@@ -511,7 +524,7 @@ def _loop(plant, plant_active, program, row, q, v, tau, dt, first, steps, last, 
         if end and not last:
             break
         if k % control_every == 0:
-            mode, clipped = control(program, row, k * dt, q, v, work, tau)
+            mode, clipped = inlined_control(program, row, k * dt, q, v, work, tau)
             if not all_finite(tau):
                 return k, True
         if k % record_every == 0 or end:

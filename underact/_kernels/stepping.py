@@ -54,7 +54,9 @@ def plant_accelerations(plant, active, q, v, tau, full, ws, out):
     ``full`` (n,) and ``ws`` (a rigid-body Workspace) are buffers."""
 
 
-@overload(plant_accelerations, jit_options=_OPTIONS)
+# Inlined into rk4_steps: a call would pass the plant and the Workspace
+# member by member four times a step, only to call the dynamics' entry point.
+@overload(plant_accelerations, inline="always", jit_options=_OPTIONS)
 def _plant_accelerations(plant, active, q, v, tau, full, ws, out):
     kind = getattr(plant, "instance_class", None)
     if kind is RigidBody or kind is PlanarBody:
