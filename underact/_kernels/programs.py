@@ -30,7 +30,7 @@ import numpy as np
 from numba.extending import overload
 
 from .collocated import collocated_law
-from .dynamics import mass_and_bias
+from .dynamics import _OPTIONS, mass_and_bias
 from .energy import energy_torque
 from .integrators import all_finite
 from .lqr import lqr_cost, lqr_torque, tracking_torque
@@ -52,13 +52,13 @@ Body = RigidBody | PlanarBody
 SWITCH_TIMES = 256
 SWING_UP, BALANCE = 0, 1
 
-# The loop runs without numba's reference counting (``_nrt=False``): every
-# field read of a program or work tuple would otherwise count up and down
-# each of its arrays, which cost more than the dynamics (as in rigid_body).
-# It also guarantees at compile time that nothing in the loop allocates; the
-# buffers come from the two allocating entries, _run and _run_batch.
-_OPTIONS = {"cache": True, "error_model": "numpy", "_nrt": False}
-_ALLOCATING = {"cache": True, "error_model": "numpy"}
+# The loop runs with the dynamics' options, without numba's reference
+# counting (``_nrt=False``): every field read of a program or work tuple
+# would otherwise count up and down each of its arrays, which cost more than
+# the dynamics. It also guarantees at compile time that nothing in the loop
+# allocates; the buffers come from the allocating entries (make_work, _run
+# and _run_rows).
+_ALLOCATING = {**_OPTIONS, "_nrt": True}
 
 
 # -- the programs -------------------------------------------------------------

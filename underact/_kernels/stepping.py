@@ -28,15 +28,13 @@ from numba.experimental import structref
 from numba.extending import overload
 
 from .double_pendulum import double_pendulum_kernel
-from .dynamics import damped_aba
+from .dynamics import _OPTIONS, damped_aba
 from .integrators import rk4_combine, rk4_stage
 from .planar import PlanarBody
 from .rigid_body import RigidBody, new_workspace
 
 __all__ = ["DoublePendulum", "Stepper", "plant_accelerations", "rk4_steps", "new_stepper", "step",
            "vector_step"]
-
-_OPTIONS = {"cache": True, "error_model": "numpy", "_nrt": False}
 
 
 class DoublePendulum(NamedTuple):
