@@ -49,8 +49,21 @@ def test_commands_run_from_an_empty_folder(installed, tmp_path):
     paper = run(installed, tmp_path, str(scripts / "underact"), "paper", "--out", "figs")
     assert paper.returncode == 0, paper.stderr
     assert {f"fig{k}.png" for k in range(4, 10)} <= {p.name for p in (tmp_path / "figs").iterdir()}
-    bench = run(installed, tmp_path, str(scripts / "underact"), "bench", "--quick")
-    assert bench.returncode == 0 and "machine:" in bench.stdout, bench.stderr
+    bench = run(installed, tmp_path, str(scripts / "underact"), "bench", "--help")
+    assert bench.returncode == 0 and "--quick" in bench.stdout, bench.stderr
+
+
+def test_the_wheel_carries_every_module_of_the_checkout(installed, tmp_path):
+    """Each module imports from the wheel (the commands import theirs on
+    first use: ``bench --quick`` itself runs from the checkout, in
+    tests/apps/test_benchmark.py, without a second compile of its kernels)."""
+    modules = sorted(".".join(path.relative_to(ROOT).with_suffix("").parts)
+                     for path in (ROOT / "underact").rglob("*.py") if path.name != "__init__.py")
+    done = run(installed, tmp_path, sys.executable, "-c",
+               "import importlib, sys; [importlib.import_module(name) for name in sys.argv[1:]]; "
+               "print(sys.modules['underact'].__file__)", *modules)
+    assert done.returncode == 0, done.stderr
+    assert str(ROOT) not in done.stdout
 
 
 def test_an_example_runs_from_an_empty_folder(installed, tmp_path):
