@@ -46,7 +46,7 @@ def test_commands_run_from_an_empty_folder(installed, tmp_path):
                 "--plot", "a.png")
     assert swing.returncode == 0, swing.stderr
     assert (tmp_path / "a.png").stat().st_size > 10_000
-    paper = run(installed, tmp_path, str(scripts / "underact"), "paper", "--out", "figs")
+    paper = run(installed, tmp_path, str(scripts / "underact"), "paper", "--quick", "--out", "figs")
     assert paper.returncode == 0, paper.stderr
     assert {f"fig{k}.png" for k in range(4, 10)} <= {p.name for p in (tmp_path / "figs").iterdir()}
     bench = run(installed, tmp_path, str(scripts / "underact"), "bench", "--help")
