@@ -5,6 +5,7 @@ the Python loop still runs."""
 
 from __future__ import annotations
 
+import sys
 import warnings
 
 import numpy as np
@@ -22,10 +23,12 @@ from underact import (
     Supervisor,
     TimeReference,
 )
+from underact._kernels.programs import loop_is_compiled
 from underact.exceptions import InputError, SimulationError, UnderactWarning
 from underact.planning import plan_swing_up
 from underact.simulation import simulate_batch
 from underact.simulation.compiled import MODE_NAMES, compiled_program
+from underact.simulation.simulate import COMPILING, SIMULATING
 from underact.studies.perturbations import Plant
 
 SYSTEMS = {name: ua.load(URDF / f"{name}.urdf") for name in
@@ -276,6 +279,21 @@ def test_a_progress_bar_splits_the_run_without_changing_it():
     np.testing.assert_array_equal(whole.q, split.q)
     np.testing.assert_array_equal(whole.tau, split.tau)
     assert controller.switch_times == switches
+
+
+def test_the_progress_bar_says_when_the_loop_compiles(capsys, monkeypatch):
+    system = SYSTEMS["gymnast"]
+    controller = recipe("gymnast", "collocated")
+    ua.simulate(system, controller, *start(system), duration=0.5, progress=True)
+    program, plant = compiled_program(controller, system, "compiled"), system.compiled_body()
+    assert loop_is_compiled(plant, system.active_index, program)
+    assert not loop_is_compiled(plant, system.active_index.astype(np.int32), program)  # another signature
+    shown = capsys.readouterr().err
+    assert SIMULATING in shown and COMPILING not in shown
+    # the module, not the function the package exports under its name
+    monkeypatch.setattr(sys.modules["underact.simulation.simulate"], "loop_is_compiled", lambda *types: False)
+    ua.simulate(system, controller, *start(system), duration=0.5, progress=True)
+    assert COMPILING in capsys.readouterr().err
 
 
 # -- one compiled crossing per call from Python (CompiledController) -----------

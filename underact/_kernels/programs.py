@@ -43,7 +43,7 @@ from .stepping import rk4_steps
 
 __all__ = ["LQRProgram", "TVLQRProgram", "CollocatedProgram", "NonCollocatedProgram", "EnergyProgram",
            "SupervisorProgram", "ConstantRef", "ArctanRef", "EnergyShapingRef", "HomoclinicRef", "PlanRef",
-           "SWITCH_TIMES", "control", "make_work", "run", "run_batch"]
+           "SWITCH_TIMES", "control", "make_work", "loop_is_compiled", "run", "run_batch"]
 
 #: The controller's model in a program: spatial, or planar (see dynamics).
 Body = RigidBody | PlanarBody
@@ -541,6 +541,24 @@ def _loop(plant, plant_active, program, row, q, v, tau, dt, first, steps, last, 
         if not rk4_steps(plant, plant_active, q, v, tau, h, substeps, stages, states, ws):
             return k + 1, False
     return -1, False
+
+
+def loop_is_compiled(plant, plant_active, program) -> bool:
+    """Whether this process has :func:`run` compiled for the types of this
+    plant and program; if not, the next run compiles it (about a minute) or
+    loads it from numba's cache on disk.
+
+    Parameters
+    ----------
+    plant, plant_active, program
+        As :func:`run` takes them.
+
+    Returns
+    -------
+    bool
+    """
+    kinds = tuple(numba.typeof(value) for value in (plant, plant_active, program))
+    return any(signature[:3] == kinds for signature in _run.overloads)
 
 
 def run(plant, plant_active, program, q, v, tau, dt, first, steps, last, control_every, substeps, out_q, out_v,

@@ -5,13 +5,16 @@ from __future__ import annotations
 import numpy as np
 
 from .._kernels.integrators import all_finite
-from .._kernels.programs import run
+from .._kernels.programs import loop_is_compiled, run
 from ..exceptions import InputError, SimulationError
 from ..model.integration import RK4Stepper
 from ..model.system import System, check_system
 from .checks import check_controller, check_steps
 from .compiled import MODE_NAMES, compiled_program
 from .trajectory import Trajectory
+
+#: The progress bar's label, and its label while numba compiles the loop.
+SIMULATING, COMPILING = "simulate", "compile (first use; cached)"
 
 __all__ = ["simulate"]
 
@@ -103,6 +106,8 @@ def _compiled_loop(system, controller, program, q, v, dt, steps, control_every, 
     plant, active = system.compiled_body(), system.active_index
     bar = _progress_bar(steps, progress)
     chunk = steps if bar is None else control_every * max(1, steps // 100 // control_every)
+    if bar is not None and not loop_is_compiled(plant, active, program):
+        bar.set_description(COMPILING)  # else a first run sits at 0 % for a minute
     first = 0
     while first < steps:  # at least one step (check_steps)
         count = min(chunk, steps - first)
@@ -117,6 +122,7 @@ def _compiled_loop(system, controller, program, q, v, dt, steps, control_every, 
             raise _state_error(failed_at * dt, last * dt, out_q[last], out_v[last], out_tau[last])
         first += count
         if bar is not None:
+            bar.set_description(SIMULATING, refresh=False)
             bar.update(count)
     _close(bar)
     controller.absorb(program)
@@ -201,4 +207,4 @@ def _progress_bar(steps: int, enabled: bool):
         from tqdm import tqdm
     except ImportError:
         return None
-    return tqdm(total=steps, unit="step", desc="simulate", leave=False)
+    return tqdm(total=steps, unit="step", desc=SIMULATING, leave=False)
