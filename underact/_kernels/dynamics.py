@@ -10,9 +10,9 @@ of its motion and force vectors (6 or 3), their inner product, the
 inertia-vector product, the two cross products, its forward kinematics and
 its potential energy. Its module registers them with :func:`register_body`,
 which builds the recursions on that algebra (loops of constant length, the
-algebra inlined) and makes them the overloads, for that body type, of the
-stubs below. The entry points are compiled once per kind of body, each one
-call with no dispatch at run time.
+algebra inlined, by numba or by LLVM) and makes them the overloads, for
+that body type, of the stubs below. The entry points are compiled once per
+kind of body, each one call with no dispatch at run time.
 
 The recursions run on the kinematics ``forward_kinematics`` left in the
 :class:`~underact._kernels.rigid_body.Workspace`, in world coordinates at

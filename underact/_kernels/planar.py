@@ -143,21 +143,28 @@ def planar_body(body: RigidBody) -> PlanarBody | None:
 # ---------------------------------------------------------------------------
 # Planar algebra on 3-vectors [x; y; angular] and 3x3 inertias.
 # ---------------------------------------------------------------------------
+# Compiled functions that LLVM inlines, not numba (inline="always"): numba
+# copied their IR into each of the recursions' call sites, which made the
+# first compile of the gymnast's ABA and M, h + phi 15-17 s instead of 11 s
+# and of the recipe's swing-up 52 s instead of 43 (means of four alternating
+# runs on a noisy VM), and ran no faster (2026-12-24). The
+# spatial algebra in rigid_body stays numba-inlined: left to LLVM, its
+# 6-vector products ran ~20 % slower.
 
 
-@numba.njit(inline="always", **_OPTIONS)
+@numba.njit(**_OPTIONS)
 def _dot3(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@numba.njit(inline="always", **_OPTIONS)
+@numba.njit(**_OPTIONS)
 def _matvec3(matrix, x, out):
     """out = matrix[:3, :3] @ x[:3]."""
     for r in range(3):
         out[r] = matrix[r, 0] * x[0] + matrix[r, 1] * x[1] + matrix[r, 2] * x[2]
 
 
-@numba.njit(inline="always", **_OPTIONS)
+@numba.njit(**_OPTIONS)
 def _motion_cross(v, m, out):
     """out = v x m for planar motions (the spatial product's in-plane part)."""
     out[0] = v[1] * m[2] - v[2] * m[1]
@@ -165,7 +172,7 @@ def _motion_cross(v, m, out):
     out[2] = 0.0
 
 
-@numba.njit(inline="always", **_OPTIONS)
+@numba.njit(**_OPTIONS)
 def _force_cross(v, f, out):
     """out = v x* f for a planar motion and force."""
     out[0] = -v[2] * f[1]
