@@ -284,10 +284,11 @@ def test_a_progress_bar_splits_the_run_without_changing_it():
 def test_the_progress_bar_says_when_the_loop_compiles(capsys, monkeypatch):
     system = SYSTEMS["gymnast"]
     controller = recipe("gymnast", "collocated")
-    ua.simulate(system, controller, *start(system), duration=0.5, progress=True)
+    ua.simulate(system, controller, *start(system), duration=0.01)  # compiles it, unless a test before did
     program, plant = compiled_program(controller, system, "compiled"), system.compiled_body()
     assert loop_is_compiled(plant, system.active_index, program)
     assert not loop_is_compiled(plant, system.active_index.astype(np.int32), program)  # another signature
+    ua.simulate(system, controller, *start(system), duration=0.5, progress=True)
     shown = capsys.readouterr().err
     assert SIMULATING in shown and COMPILING not in shown
     # the module, not the function the package exports under its name
