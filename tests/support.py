@@ -7,6 +7,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 URDF = ROOT / "urdf"
+PACKAGE = ROOT / "underact"
 
 #: Table 1 of the paper.
 TABLE1 = dict(m1=1.0, m2=1.0, l1=1.0, l2=1.0, lc1=0.5, lc2=0.5, I1=0.2, I2=1.0, g=9.8)
@@ -34,3 +35,14 @@ def small_acrobot_urdf(path, lengths=SMALL["lengths"], masses=SMALL["masses"]):
     elbow.find("origin").set("xyz", f"{lengths[0]} 0 0")
     tree.write(path)
     return path
+
+
+def module_name(path: Path) -> str:
+    """The dotted name of the checkout's module (or package) at ``path``."""
+    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def modules() -> dict[str, Path]:
+    """Every module and package of the checkout's underact, by dotted name."""
+    return {module_name(path): path for path in PACKAGE.rglob("*.py")}

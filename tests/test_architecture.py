@@ -13,24 +13,13 @@ from pathlib import Path
 
 import pytest
 
-import underact
-
-PACKAGE = Path(underact.__file__).parent
+from support import modules
 
 #: Lowest layer first; a module may import its own layer or lower ones. The
 #: error types, the argument checks and the file rules share the bottom one.
 LAYERS = (("exceptions", "_checks", "_files"), "_kernels", "model", "planning", "control", "analysis",
           "simulation", "studies", "viz", "apps")
 RANK = {name: index for index, layer in enumerate(LAYERS) for name in ((layer,) if isinstance(layer, str) else layer)}
-
-
-def module_name(path: Path) -> str:
-    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
-    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
-
-
-def modules() -> dict[str, Path]:
-    return {module_name(path): path for path in PACKAGE.rglob("*.py")}
 
 
 def imported(name: str, path: Path, known: set[str]) -> set[str]:

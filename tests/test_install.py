@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from support import ROOT
+from support import ROOT, modules
 
 
 @pytest.fixture(scope="module")
@@ -57,11 +57,9 @@ def test_the_wheel_carries_every_module_of_the_checkout(installed, tmp_path):
     """Each module imports from the wheel (the commands import theirs on
     first use: ``bench --quick`` itself runs from the checkout, in
     tests/apps/test_benchmark.py, without a second compile of its kernels)."""
-    modules = sorted(".".join(path.relative_to(ROOT).with_suffix("").parts)
-                     for path in (ROOT / "underact").rglob("*.py") if path.name != "__init__.py")
     done = run(installed, tmp_path, sys.executable, "-c",
                "import importlib, sys; [importlib.import_module(name) for name in sys.argv[1:]]; "
-               "print(sys.modules['underact'].__file__)", *modules)
+               "print(sys.modules['underact'].__file__)", *sorted(modules()))
     assert done.returncode == 0, done.stderr
     assert str(ROOT) not in done.stdout
 
