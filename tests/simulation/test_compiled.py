@@ -9,6 +9,7 @@ import sys
 import warnings
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import underact as ua
@@ -23,7 +24,7 @@ from underact import (
     Supervisor,
     TimeReference,
 )
-from underact._kernels.programs import loop_is_compiled
+from underact._kernels.programs import loop_is_compiled, plant_is_the_model
 from underact.exceptions import InputError, SimulationError, UnderactWarning
 from underact.planning import plan_swing_up
 from underact.simulation import simulate_batch
@@ -255,6 +256,22 @@ def test_a_plant_with_dynamics_of_its_own_runs_in_the_python_loop():
     assert compiled_program(controller, plant, "auto") is None
     with pytest.raises(InputError, match="no compiled loop"):
         ua.simulate(plant, controller, plant.upright_configuration(), np.zeros(2), duration=0.1, method="compiled")
+
+
+def test_a_controller_of_another_model_runs_on_the_plants_own_dynamics():
+    # the loop takes a control step's first RK4 stage from the law's M and
+    # bias only when the law's model is the plant: not for a heavier elbow link
+    plant = SYSTEMS["acrobot"]
+    heavier = ua.load(URDF / "acrobot.urdf")
+    link = heavier.model.getJointId("elbow")
+    inertia = heavier.model.inertias[link]
+    heavier.model.inertias[link] = pin.Inertia(1.3 * inertia.mass, inertia.lever, inertia.inertia)
+    controller = ua.swing_up(heavier, "collocated")
+    assert not plant_is_the_model(plant.compiled_body(), controller.program())
+    assert plant_is_the_model(plant.compiled_body(), ua.swing_up(ua.load(URDF / "acrobot.urdf")).program())
+    assert plant_is_the_model(plant.compiled_body(), LQR(heavier).program())  # no terms, nothing to reuse
+    compiled, python = both_loops(plant, controller, 1.0, *start(plant))
+    assert_same_run(compiled, python)
 
 
 def test_a_near_singular_coupling_warns_once_from_the_compiled_loop():

@@ -39,11 +39,11 @@ from .planar import PlanarBody
 from .references import arctan_position, energy_shaping_position, interpolate
 from .rigid_body import RigidBody, new_workspace
 from .saturation import saturate, scale
-from .stepping import rk4_steps
+from .stepping import accelerations_from_terms, rk4_steps
 
 __all__ = ["LQRProgram", "TVLQRProgram", "CollocatedProgram", "NonCollocatedProgram", "EnergyProgram",
            "SupervisorProgram", "ConstantRef", "ArctanRef", "EnergyShapingRef", "HomoclinicRef", "PlanRef",
-           "SWITCH_TIMES", "control", "make_work", "loop_is_compiled", "run", "run_batch"]
+           "SWITCH_TIMES", "control", "make_work", "loop_is_compiled", "plant_is_the_model", "run", "run_batch"]
 
 #: The controller's model in a program: spatial, or planar (see dynamics).
 Body = RigidBody | PlanarBody
@@ -229,7 +229,9 @@ class SupervisorProgram(NamedTuple):
 
 
 class Work(NamedTuple):
-    """Buffers of one evaluation of a program of an n-joint model."""
+    """Buffers of one evaluation of a program of an n-joint model;
+    ``has_terms`` (1,) becomes 1 when a law puts M and the bias at its
+    (q, v) into ``M`` and ``bias`` (the closed loop clears it)."""
 
     ws: object
     M: np.ndarray
@@ -257,6 +259,7 @@ class Work(NamedTuple):
     dx: np.ndarray
     other: np.ndarray
     rest: np.ndarray
+    has_terms: np.ndarray
 
 
 @numba.njit(**_ALLOCATING)
@@ -265,7 +268,8 @@ def make_work(n):
     return Work(new_workspace(n), np.zeros((n, n)), np.zeros(n), np.zeros((n, n)), np.zeros(n), np.zeros(n),
                 np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((n, n)), np.zeros(n), np.zeros(n),
                 np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((n + 1, n)), np.zeros((n, n)), np.zeros((n, n)),
-                np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((n, n)), np.zeros(2 * n), np.zeros(n), np.zeros(n))
+                np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((n, n)), np.zeros(2 * n), np.zeros(n), np.zeros(n),
+                np.zeros(1))
 
 
 # -- shared pieces ------------------------------------------------------------
@@ -290,6 +294,7 @@ def _terms(body, q, v, work):
     potential = mass_and_bias(body, q, v, work.ws, work.M, work.bias)
     for i in range(v.size):
         work.bias[i] += body.damping[i] * v[i]
+    work.has_terms[0] = 1.0
     return potential
 
 
@@ -500,33 +505,38 @@ def _supervisor(program, row, t, q, v, work, tau):
 
 
 @numba.njit(**_ALLOCATING)
-def _run(plant, plant_active, program, row, q, v, tau, dt, first, steps, last, control_every, substeps,
+def _run(plant, plant_active, program, own_terms, row, q, v, tau, dt, first, steps, last, control_every, substeps,
          record_every, out_q, out_v, out_tau, out_mode, out_saturated):
     """:func:`_loop` with its buffers."""
     n = q.size
     stages = np.zeros((5, n))  # the generalized force, then a1..a4
-    return _loop(plant, plant_active, program, row, q, v, tau, dt, first, steps, last, control_every, substeps,
-                 record_every, out_q, out_v, out_tau, out_mode, out_saturated, make_work(n), new_workspace(n),
-                 stages, np.zeros((6, n)))
+    return _loop(plant, plant_active, program, own_terms, row, q, v, tau, dt, first, steps, last, control_every,
+                 substeps, record_every, out_q, out_v, out_tau, out_mode, out_saturated, make_work(n),
+                 new_workspace(n), stages, np.zeros((6, n)), np.zeros((n, n)))
 
 
 @numba.njit(**_OPTIONS)
-def _loop(plant, plant_active, program, row, q, v, tau, dt, first, steps, last, control_every, substeps,
-          record_every, out_q, out_v, out_tau, out_mode, out_saturated, work, ws, stages, states):
+def _loop(plant, plant_active, program, own_terms, row, q, v, tau, dt, first, steps, last, control_every, substeps,
+          record_every, out_q, out_v, out_tau, out_mode, out_saturated, work, ws, stages, states, factor):
     """Steps ``first`` to ``first + steps`` of one closed loop, from (q, v)
     (updated in place); the end step's control and sample only when ``last``.
-    Returns (-1, False), or the step at which the torque (True) or the state
-    (False) stopped being finite."""
+    With ``own_terms`` (the program's models are the plant's), a step that
+    starts where the law has just computed M and the bias takes its first
+    RK4 stage from them instead of ABA. Returns (-1, False), or the step at
+    which the torque (True) or the state (False) stopped being finite."""
     h = dt / substeps
     mode, clipped = SWING_UP, False
     for k in range(first, first + steps + 1):
         end = k == first + steps
         if end and not last:
             break
+        first_known = False
         if k % control_every == 0:
+            work.has_terms[0] = 0.0
             mode, clipped = inlined_control(program, row, k * dt, q, v, work, tau)
             if not all_finite(tau):
                 return k, True
+            first_known = own_terms and work.has_terms[0] == 1.0
         if k % record_every == 0 or end:
             j = out_q.shape[0] - 1 if end else k // record_every
             for i in range(q.size):
@@ -538,9 +548,41 @@ def _loop(plant, plant_active, program, row, q, v, tau, dt, first, steps, last, 
             out_saturated[j] = clipped
         if end:
             break
-        if not rk4_steps(plant, plant_active, q, v, tau, h, substeps, stages, states, ws):
+        if first_known:
+            accelerations_from_terms(work.M, work.bias, plant_active, tau, factor, stages[1])
+        if not rk4_steps(plant, plant_active, q, v, tau, h, substeps, stages, states, ws, first_known):
             return k + 1, False
     return -1, False
+
+
+def _models(program):
+    """The models (RigidBody or PlanarBody) in a program, its nested programs' included."""
+    for value in program:
+        if isinstance(value, (RigidBody, PlanarBody)):
+            yield value
+        elif isinstance(value, tuple):
+            yield from _models(value)
+
+
+def plant_is_the_model(plant, program) -> bool:
+    """Whether every model the program computes dynamics terms on is the
+    plant itself (the same kind, equal arrays), so that the M and bias a
+    law computes at a control step are the plant's own, and the loop can
+    take that step's first RK4 stage from them.
+
+    Parameters
+    ----------
+    plant, program
+        As :func:`run` takes them.
+
+    Returns
+    -------
+    bool
+        True also for a program with no model (LQR, TVLQR), whose laws
+        compute no terms.
+    """
+    return all(type(model) is type(plant) and all(np.array_equal(a, b) for a, b in zip(model, plant))
+               for model in _models(program))
 
 
 def loop_is_compiled(plant, plant_active, program) -> bool:
@@ -600,17 +642,17 @@ def run(plant, plant_active, program, q, v, tau, dt, first, steps, last, control
         Whether it was the torque (computed at that step; q, v are the state
         there), rather than the state reached at that step.
     """
-    return _run(plant, plant_active, program, 0, q, v, tau, dt, first, steps, last, control_every, substeps, 1,
-                out_q, out_v, out_tau, out_mode, out_saturated)
+    return _run(plant, plant_active, program, plant_is_the_model(plant, program), 0, q, v, tau, dt, first, steps,
+                last, control_every, substeps, 1, out_q, out_v, out_tau, out_mode, out_saturated)
 
 
 @numba.njit(nogil=True, **_ALLOCATING)
-def _run_rows(plant, plant_active, program, start, stop, Q, V, dt, steps, record_every, out_q, out_v, out_tau,
-              out_mode, out_saturated, failures):
+def _run_rows(plant, plant_active, program, own_terms, start, stop, Q, V, dt, steps, record_every, out_q, out_v,
+              out_tau, out_mode, out_saturated, failures):
     """Runs ``start`` to ``stop`` of a batch, one after the other (one thread's share)."""
     tau = np.zeros(plant_active.size)
     for i in range(start, stop):
-        failures[i] = _run(plant, plant_active, program, i, Q[i], V[i], tau, dt, 0, steps, True, 1, 1,
+        failures[i] = _run(plant, plant_active, program, own_terms, i, Q[i], V[i], tau, dt, 0, steps, True, 1, 1,
                            record_every, out_q[:, i], out_v[:, i], out_tau[:, i], out_mode[:, i],
                            out_saturated[:, i])[0]
 
@@ -626,10 +668,11 @@ def run_batch(plant, plant_active, program, Q, V, dt, steps, record_every, out_q
     in one compiled call that releases the GIL (numba's parallel loops
     cannot take a program, a tuple of arrays)."""
     bounds = np.linspace(0, len(Q), min(threads, len(Q)) + 1).astype(int)
+    own_terms = plant_is_the_model(plant, program)
 
     def block(start: int, stop: int) -> None:
-        _run_rows(plant, plant_active, program, start, stop, Q, V, dt, steps, record_every, out_q, out_v, out_tau,
-                  out_mode, out_saturated, failures)
+        _run_rows(plant, plant_active, program, own_terms, start, stop, Q, V, dt, steps, record_every, out_q, out_v,
+                  out_tau, out_mode, out_saturated, failures)
 
     if len(bounds) == 2:
         block(0, len(Q))

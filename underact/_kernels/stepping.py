@@ -30,11 +30,12 @@ from numba.extending import overload
 from .double_pendulum import double_pendulum_kernel
 from .dynamics import _OPTIONS, damped_aba
 from .integrators import rk4_combine, rk4_stage
+from .linalg import cholesky_in_place, cholesky_solve_in_place
 from .planar import PlanarBody
 from .rigid_body import RigidBody, new_workspace
 
-__all__ = ["DoublePendulum", "Stepper", "plant_accelerations", "rk4_steps", "new_stepper", "step",
-           "vector_step"]
+__all__ = ["DoublePendulum", "Stepper", "plant_accelerations", "accelerations_from_terms", "rk4_steps",
+           "new_stepper", "step", "vector_step"]
 
 
 class DoublePendulum(NamedTuple):
@@ -80,15 +81,34 @@ def _full_torque(active, tau, full):
 
 
 @numba.njit(inline="always", **_OPTIONS)
-def rk4_steps(plant, active, q, v, tau, h, substeps, stages, states, ws):
+def accelerations_from_terms(M, bias, active, tau, factor, out):
+    """qdd = M^-1 (tau - bias) into ``out`` (n,), from the mass matrix M
+    (n, n) and the bias h + phi + damping (n,) already computed at the
+    state, with ``tau`` (m,) on joints ``active``: eq. (1) solved by a
+    Cholesky factor in ``factor`` (n, n), which costs far less than ABA
+    when M is at hand."""
+    for i in range(out.size):
+        out[i] = -bias[i]
+        for j in range(i + 1):
+            factor[i, j] = M[i, j]
+    for i in range(active.size):
+        out[active[i]] += tau[i]
+    cholesky_in_place(factor)
+    cholesky_solve_in_place(factor, out)
+
+
+@numba.njit(inline="always", **_OPTIONS)
+def rk4_steps(plant, active, q, v, tau, h, substeps, stages, states, ws, first_known=False):
     """``substeps`` classical RK4 steps of length h with ``tau`` held, (q,
     v) updated in place; ``stages`` (5, n) and ``states`` (6, n) are buffers.
-    Returns whether the state stayed finite (it stops at the first step
-    that is not)."""
+    With ``first_known``, ``stages[1]`` already holds the accelerations at
+    (q, v), the first substep's first stage. Returns whether the state
+    stayed finite (it stops at the first step that is not)."""
     full, a1, a2, a3, a4 = stages[0], stages[1], stages[2], stages[3], stages[4]
     q2, v2, q3, v3, q4, v4 = states[0], states[1], states[2], states[3], states[4], states[5]
-    for _ in range(substeps):
-        plant_accelerations(plant, active, q, v, tau, full, ws, a1)
+    for substep in range(substeps):
+        if substep > 0 or not first_known:
+            plant_accelerations(plant, active, q, v, tau, full, ws, a1)
         rk4_stage(q, v, v, a1, 0.5 * h, q2, v2)
         plant_accelerations(plant, active, q2, v2, tau, full, ws, a2)
         rk4_stage(q, v, v2, a2, 0.5 * h, q3, v3)
