@@ -211,7 +211,7 @@ def compiled_loop_rows(quick: bool) -> list[Row]:
         step = median_call_time(run, calls=1, repeats=3 if quick else 7) / steps
         qp = system.to_pinocchio(q0).copy()
         aba = median_call_time(lambda: pin.aba(system.model, system.data, qp, v0, np.zeros(n)), 30 if quick else 3000)
-        rows.append(Row("compiled", f"chain{n}-base", "closed-loop step (law + 4 ABA) / one pin.aba call",
+        rows.append(Row("compiled", f"chain{n}-base", "closed-loop step (law + RK4 step) / one pin.aba call",
                         step * 1e6, "us", aba * 1e6, step / aba))
     return rows + compile_rows(quick)
 
