@@ -16,3 +16,9 @@ exported. Kernels index without bounds checks and check no shapes; the
 wrappers' callers (the controllers, references and simulators) check their
 inputs before calling them.
 """
+
+from ._cache import drop_stale_cache
+
+# Before any kernel module loads and numba reads its cache: a cached kernel
+# may have inlined a module that has changed since (see _cache).
+drop_stale_cache()

@@ -1,0 +1,76 @@
+"""numba's disk cache of the kernels follows every kernel source, not only
+the cached function's own file (underact._kernels._cache)."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from support import PACKAGE
+from underact._kernels._cache import KERNELS, STAMP, drop_stale_cache, sources_digest
+
+
+def kernel_sources(tmp_path: Path) -> Path:
+    folder = tmp_path / "kernels"
+    folder.mkdir()
+    for source in KERNELS.glob("*.py"):
+        shutil.copy(source, folder)
+    return folder
+
+
+def test_a_cache_built_from_other_sources_is_dropped(tmp_path):
+    folder = kernel_sources(tmp_path)
+    cache = folder / "__pycache__"
+    cache.mkdir()
+    numba_files = [cache / "programs._run-510.py311.nbi", cache / "programs._run-510.py311.1.nbc"]
+    for path in [*numba_files, cache / "programs.cpython-311.pyc"]:
+        path.write_bytes(b"cached")
+    assert drop_stale_cache(folder)  # no stamp: built from unknown sources
+    assert not any(path.exists() for path in numba_files)
+    assert (cache / "programs.cpython-311.pyc").exists()  # Python's own cache is not numba's
+    assert (cache / STAMP).read_text() == sources_digest(folder)
+
+    for path in numba_files:
+        path.write_bytes(b"cached")
+    assert not drop_stale_cache(folder)  # the same sources: kept
+    assert all(path.exists() for path in numba_files)
+
+    with open(folder / "stepping.py", "a") as source:
+        source.write("# an edit\n")
+    assert drop_stale_cache(folder)
+    assert not any(path.exists() for path in numba_files)
+
+
+LOCKED_ENERGY = """
+import sys
+sys.path.insert(0, sys.argv[1])
+import numpy as np
+import underact
+assert underact.__file__.startswith(sys.argv[1]), underact.__file__
+from underact._kernels.references import locked_velocity_of
+M = np.array([[2.0, 0.5], [0.5, 1.0]])
+print(locked_velocity_of(M, np.array([1.0, 0.0]), np.array([0]))[1])
+"""
+
+
+def test_an_edit_of_an_inlined_kernel_reaches_its_cached_caller(tmp_path):
+    # references' cached kernel inlines linalg's Cholesky solve: numba alone
+    # would load the cached kernel after linalg.py changed, and run the old solve
+    shutil.copytree(PACKAGE, tmp_path / "underact", ignore=shutil.ignore_patterns("__pycache__"))
+
+    def locked_energy() -> float:
+        run = subprocess.run([sys.executable, "-c", LOCKED_ENERGY, str(tmp_path)], capture_output=True, text=True,
+                             timeout=600)
+        assert run.returncode == 0, run.stderr
+        return float(run.stdout)
+
+    assert locked_energy() == pytest.approx(1.0, rel=1e-12)  # 1/2 p1^2 / M11 with p1 = 2, M11 = 2: compiled and cached
+    linalg = tmp_path / "underact" / "_kernels" / "linalg.py"
+    source = linalg.read_text()
+    assert source.count("x[i] = s / L[i, i]") == 2
+    linalg.write_text(source.replace("x[i] = s / L[i, i]", "x[i] = 2.0 * s / L[i, i]"))  # a solve 4x too large
+    assert locked_energy() == pytest.approx(4.0, rel=1e-12)
