@@ -60,7 +60,8 @@ def drop_stale_cache(folder: Path = KERNELS) -> bool:
     Parameters
     ----------
     folder
-        A folder of kernel modules.
+        A folder of kernel modules, whose ``__pycache__`` numba's in-tree
+        cache uses.
 
     Returns
     -------
