@@ -603,8 +603,8 @@ def loop_is_compiled(plant, plant_active, program) -> bool:
     return any(signature[:3] == kinds for signature in _run.overloads)
 
 
-def run(plant, plant_active, program, q, v, tau, dt, first, steps, last, control_every, substeps, out_q, out_v,
-        out_tau, out_mode, out_saturated) -> tuple[int, bool]:
+def run(plant, plant_active, program, own_terms, q, v, tau, dt, first, steps, last, control_every, substeps, out_q,
+        out_v, out_tau, out_mode, out_saturated) -> tuple[int, bool]:
     """Steps ``first`` to ``first + steps`` of one closed loop in one
     compiled call (run row 0 of the program's state); a long run is several
     calls, each starting at a control step.
@@ -617,6 +617,9 @@ def run(plant, plant_active, program, q, v, tau, dt, first, steps, last, control
         Its active joints (m,) int.
     program
         The controller's program.
+    own_terms
+        :func:`plant_is_the_model` of the plant and program, found once
+        for all the calls of a run.
     q, v
         The state (n,) at step ``first``, updated in place.
     tau
@@ -642,8 +645,8 @@ def run(plant, plant_active, program, q, v, tau, dt, first, steps, last, control
         Whether it was the torque (computed at that step; q, v are the state
         there), rather than the state reached at that step.
     """
-    return _run(plant, plant_active, program, plant_is_the_model(plant, program), 0, q, v, tau, dt, first, steps,
-                last, control_every, substeps, 1, out_q, out_v, out_tau, out_mode, out_saturated)
+    return _run(plant, plant_active, program, own_terms, 0, q, v, tau, dt, first, steps, last, control_every,
+                substeps, 1, out_q, out_v, out_tau, out_mode, out_saturated)
 
 
 @numba.njit(nogil=True, **_ALLOCATING)

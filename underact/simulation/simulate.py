@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._kernels.integrators import all_finite
-from .._kernels.programs import loop_is_compiled, run
+from .._kernels.programs import loop_is_compiled, plant_is_the_model, run
 from ..exceptions import InputError, SimulationError
 from ..model.integration import RK4Stepper
 from ..model.system import System, check_system
@@ -104,6 +104,7 @@ def _compiled_loop(system, controller, program, q, v, dt, steps, control_every, 
     out_mode, saturated = np.zeros(steps + 1, dtype=np.int8), np.zeros(steps + 1, dtype=bool)
     tau = np.zeros(m)
     plant, active = system.compiled_body(), system.active_index
+    own_terms = plant_is_the_model(plant, program)  # once, not per call of a run split by the progress bar
     bar = _progress_bar(steps, progress)
     chunk = steps if bar is None else control_every * max(1, steps // 100 // control_every)
     if bar is not None and not loop_is_compiled(plant, active, program):
@@ -111,7 +112,7 @@ def _compiled_loop(system, controller, program, q, v, dt, steps, control_every, 
     first = 0
     while first < steps:  # at least one step (check_steps)
         count = min(chunk, steps - first)
-        failed_at, torque = run(plant, active, program, q, v, tau, dt, first, count, first + count == steps,
+        failed_at, torque = run(plant, active, program, own_terms, q, v, tau, dt, first, count, first + count == steps,
                                 control_every, substeps, out_q, out_v, out_tau, out_mode, saturated)
         if failed_at >= 0:
             controller.absorb(program)
