@@ -322,13 +322,15 @@ def test_simulation_refuses_a_controller_for_another_robot(acrobot):
         ua.simulate(acrobot, "lqr", [0.0] * 2, [0.0] * 2, duration=0.1)
 
 
-@pytest.mark.parametrize("make", [ua.CollocatedPFL, ua.LQR, lambda s: ua.swing_up(s)],
-                         ids=["collocated", "lqr", "supervisor"])
+CHECKED_CONTROLLERS = {"collocated": ua.CollocatedPFL, "lqr": lambda s: ua.LQR(s, torque_limit=5.0),
+                       "supervisor": lambda s: ua.swing_up(s, torque_limit=20.0),
+                       "compiled": lambda s: ua.CompiledController(ua.swing_up(s, torque_limit=20.0))}
+
+
+@pytest.mark.parametrize("make", CHECKED_CONTROLLERS.values(), ids=CHECKED_CONTROLLERS.keys())
 def test_controllers_check_the_state_before_their_compiled_laws(acrobot, make):
-    """Sequences are converted (same torque as arrays), and a non-finite one is
-    refused; a state of the wrong length is refused by name, never read past
-    its end. (Float arrays of the right length pass unchecked: a NaN there
-    gives a NaN torque, which the simulators report.)"""
+    """Sequences are converted (same torque as arrays); a state of the wrong
+    length is refused by name, never read past its end."""
     controller = make(acrobot)
     q, v = np.array([-1.2, 0.4]), np.array([0.3, -0.1])
     np.testing.assert_array_equal(controller(0.0, q.tolist(), v.tolist()), controller(0.0, q, v))
@@ -336,8 +338,25 @@ def test_controllers_check_the_state_before_their_compiled_laws(acrobot, make):
         controller(0.0, np.zeros(3), np.zeros(3))
     with pytest.raises(ua.InputError, match=r"v has shape \(1,\), expected \(2,\)"):
         controller(0.0, q, np.zeros(1))
-    with pytest.raises(ua.InputError, match="non-finite|finite"):
-        controller(0.0, [np.nan, 0.0], v)
+
+
+@pytest.mark.parametrize("make", CHECKED_CONTROLLERS.values(), ids=CHECKED_CONTROLLERS.keys())
+def test_a_non_finite_time_or_state_is_refused_by_name_and_changes_nothing(acrobot, make):
+    """A nan or inf in t, q or v, as floats, float arrays or lists, raises
+    InputError naming it, not a nan torque (saturation would pass it on);
+    the refused call leaves the controller as it was, so the next call
+    equals a fresh controller's. Finite entries whose sum overflows pass."""
+    controller, fresh = make(acrobot), make(acrobot)
+    q, v = np.array([1.4, 0.1]), np.array([0.3, -0.1])
+    for t, bad_q, bad_v, name in [(np.nan, q, v, "t"), (np.inf, q, v, "t"), ("soon", q, v, "t"),
+                                  (0.0, np.array([np.nan, 0.1]), v, "q"), (0.0, [1.4, -np.inf], v, "q"),
+                                  (0.0, q, np.array([np.inf, -np.inf]), "v"), (0.0, q, np.array([0.0, np.nan]), "v")]:
+        with pytest.raises(ua.InputError, match=rf"^{name}\b.*(finite|number)"):
+            controller(t, bad_q, bad_v)
+    np.testing.assert_array_equal(controller(0.0, q, v), fresh(0.0, q, v))
+    assert controller.saturation_count == fresh.saturation_count
+    huge = np.array([1e308, 1e308])
+    np.testing.assert_array_equal(controller(0.0, huge, v), fresh(0.0, huge, v))
 
 
 def test_to_pinocchio_refuses_a_configuration_of_the_wrong_length(acrobot, rng, tmp_path):

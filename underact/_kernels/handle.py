@@ -17,13 +17,18 @@ from numba import types
 from numba.experimental import structref
 from numba.extending import overload
 
+from .integrators import all_finite
 from .programs import NonCollocatedProgram, SupervisorProgram, control, make_work
 
-__all__ = ["Handle", "new_handle", "call", "vector_call", "FIRST_NEAR_SINGULAR"]
+__all__ = ["Handle", "new_handle", "call", "vector_call", "FIRST_NEAR_SINGULAR", "STATE_NOT_FINITE"]
 
 #: The bit of :func:`call`'s status above the mode code (0 swing-up, 1 balance)
 #: that marks a non-collocated law's first near-singular call.
 FIRST_NEAR_SINGULAR = 2
+
+#: The status of a :func:`call` refused because q or v has a nan or inf entry
+#: (the law did not run, the state is untouched).
+STATE_NOT_FINITE = 4
 
 
 @structref.register
@@ -71,8 +76,11 @@ def _near_singular_calls(program):
 def call(handle, t, q, v):
     """The saturated torque of the handle's program at (t, q, v), as a new
     array (m,), and a status: the mode code, plus :data:`FIRST_NEAR_SINGULAR` at the first
-    near-singular call of a non-collocated law since its state was zero."""
+    near-singular call of a non-collocated law since its state was zero;
+    or :data:`STATE_NOT_FINITE` alone, without running the law."""
     program, tau = handle.program, handle.tau
+    if not (all_finite(q) and all_finite(v)):
+        return tau.copy(), STATE_NOT_FINITE
     before = near_singular_calls(program)
     status = control(program, 0, t, q, v, handle.work, tau)[0]
     if before == 0.0 and near_singular_calls(program) > 0.0:

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 
 import numpy as np
 import pinocchio as pin
 
+from .._checks import finite_number
 from .._kernels.saturation import saturate_in_place
 from ..exceptions import InputError
 from ..model.system import System, check_system
@@ -62,11 +64,12 @@ class Controller(ABC):
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Active torques at time ``t`` and state ``(q, v)``.
 
-        ``q`` and ``v`` go on as given when they are float arrays of n entries
-        (checked by a few attribute compares: this runs at every control
-        step), else through :meth:`System.check_state`, which converts
-        sequences and raises :class:`InputError` naming what is wrong. The
-        compiled laws index without bounds checks, so nothing else reaches them.
+        ``q`` and ``v`` go on as given when they are finite float arrays of
+        n entries (checked by a few attribute compares and one dot product:
+        this runs at every control step), else through
+        :meth:`System.check_state`, which converts sequences and raises
+        :class:`InputError` naming what is wrong. The compiled laws index
+        without bounds checks, so nothing else reaches them.
 
         Parameters
         ----------
@@ -87,15 +90,25 @@ class Controller(ABC):
         Raises
         ------
         InputError
-            ``q`` or ``v`` is not a finite vector of n numbers.
+            ``t`` is not a finite number, or ``q`` or ``v`` is not a finite
+            vector of n numbers.
         """
         try:
-            fits = q.shape == v.shape == self._state_shape and q.dtype is FLOAT and v.dtype is FLOAT
-        except AttributeError:
+            fits = (q.shape == v.shape == self._state_shape and q.dtype is FLOAT and v.dtype is FLOAT
+                    and self._finite(t, q, v))
+        except (AttributeError, TypeError):
             fits = False
         if not fits:
+            t = finite_number(t, "t")
             q, v = self.system.check_state(q, v)
         return self._control(t, q, v)
+
+    def _finite(self, t: float, q: np.ndarray, v: np.ndarray) -> bool:
+        """A quick test that ``t`` and the float vectors are finite: a nan or
+        inf entry makes the sum of them all nan or inf (as Python floats,
+        which neither warn nor raise). An overflowing sum says False for
+        finite ones, which the full check then passes."""
+        return math.isfinite(sum(v.tolist(), sum(q.tolist(), t)))
 
     def _control(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """The call on a state already checked: the law, saturated."""

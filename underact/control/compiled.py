@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import copy
+import math
 import warnings
 
 import numpy as np
 
-from .._kernels.handle import FIRST_NEAR_SINGULAR, call, new_handle, vector_call
+from .._kernels.handle import FIRST_NEAR_SINGULAR, STATE_NOT_FINITE, call, new_handle, vector_call
 from ..exceptions import InputError
 from .base import Controller
 from .noncollocated import warn_near_singular
@@ -95,13 +96,20 @@ class CompiledController(Controller):
     def compute(self, t, q, v):
         # (q, v) are checked float vectors: the direct entry unless a view is strided
         entry = self._vector_call if q.flags.c_contiguous and v.flags.c_contiguous else call
-        last = self._last[0] = entry(self._handle, float(t), q, v)
+        last = entry(self._handle, float(t), q, v)
+        if last[1] == STATE_NOT_FINITE:
+            self.system.check_state(q, v)  # raises InputError, naming the entry
+        self._last[0] = last
         if last[1] & FIRST_NEAR_SINGULAR:
             warn_near_singular(t, q, stacklevel=4)
         return last[0]
 
     # the compiled call saturates (each law of a Supervisor with its own limit): the call is the law
     _control = compute
+
+    def _finite(self, t, q, v) -> bool:
+        # the compiled call checks q and v itself, in a few nanoseconds
+        return math.isfinite(t)
 
     @property
     def mode(self) -> str:
