@@ -185,6 +185,16 @@ def test_batched_runs_equal_single_runs_and_the_python_batch():
                                                                single.tau[-1, 0]])
 
 
+def test_an_empty_batch_gives_an_empty_result_in_both_loops():
+    system = SYSTEMS["acrobot"]
+    empty = np.zeros((0, 2))
+    compiled, python = (simulate_batch(system, recipe("acrobot", "collocated"), empty, empty, duration=0.01,
+                                       record_every=5, threads=2, method=method) for method in ("compiled", "python"))
+    for a, b in ((compiled.q, python.q), (compiled.v, python.v), (compiled.tau, python.tau), (compiled.t, python.t)):
+        assert a.shape == b.shape
+    assert compiled.q.shape == (3, 0, 2)
+
+
 def test_the_compiled_batch_runs_controllers_the_python_batch_cannot():
     system = SYSTEMS["realaigym_pendubot"]
     controller = recipe("realaigym_pendubot", "energy")

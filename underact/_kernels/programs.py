@@ -669,7 +669,9 @@ def run_batch(plant, plant_active, program, Q, V, dt, steps, record_every, out_q
     (N,) receives each run's failing step (-1: none). The runs are shared
     out in contiguous blocks to ``threads`` threads, each running its block
     in one compiled call that releases the GIL (numba's parallel loops
-    cannot take a program, a tuple of arrays)."""
+    cannot take a program, a tuple of arrays). No runs: nothing to do."""
+    if len(Q) == 0:
+        return
     bounds = np.linspace(0, len(Q), min(threads, len(Q)) + 1).astype(int)
     own_terms = plant_is_the_model(plant, program)
 
