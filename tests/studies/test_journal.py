@@ -82,3 +82,18 @@ def test_the_cli_reports_a_damaged_journal_on_stderr_without_a_traceback(tmp_pat
                            "--effects", "mass", "--out", str(out)], capture_output=True, text=True, timeout=600)
     assert done.returncode == 1
     assert "is not a journal" in done.stderr and "Traceback" not in done.stderr
+
+
+@pytest.mark.parametrize("study", ["battery", "tune", "basin", "gain_sweep"])
+@pytest.mark.parametrize("steps, message", [(dict(duration=-1.0), "duration must be positive"),
+                                            (dict(duration=float("nan")), "duration must be finite"),
+                                            (dict(dt=0.0), "dt must be positive")])
+def test_a_study_refuses_bad_steps_before_it_writes_a_journal(tmp_path, acrobot, study, steps, message):
+    """Otherwise the refused job's journal would stay behind, and the corrected
+    command would be refused as 'another job' until the file is removed."""
+    from underact import studies
+
+    path = tmp_path / "runs.jsonl"
+    with pytest.raises(ua.InputError, match=message):
+        getattr(studies, study)(acrobot, **steps, out=path)
+    assert not path.exists()

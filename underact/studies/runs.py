@@ -18,6 +18,7 @@ from ..exceptions import InputError, SimulationError
 from ..model.batch import BatchDynamics
 from ..model.system import System
 from ..simulation.batch import control_batch, simulate_batch
+from ..simulation.checks import check_steps
 from ..simulation.compiled import compiled_program
 from ..simulation.simulate import simulate
 from .criterion import Criterion
@@ -34,6 +35,8 @@ class WorkItem:
     """One picklable work item: closed-loop runs of one controller from the rows of
     ``Q0``/``V0`` (each (N, n)), under ``perturbation`` (None: the nominal
     plant). Stochastic effects of row i draw from ``SeedSequence(seed + (i,))``.
+    A bad ``duration`` or ``dt`` raises :class:`InputError` as the item is
+    made, so a study refuses it before it opens a journal or starts a run.
     """
 
     key: str
@@ -46,6 +49,9 @@ class WorkItem:
     criterion: Criterion
     perturbation: Perturbation | None = None
     seed: tuple[int, ...] = ()
+
+    def __post_init__(self) -> None:
+        check_steps(self.duration, self.dt, None, 1)
 
 
 def run(item: WorkItem) -> list[dict]:
