@@ -74,6 +74,8 @@ def output_path(path, suffixes: tuple[str, ...] = (), creates_folders: bool = Fa
     folder = path.parent
     while creates_folders and not folder.exists() and folder != folder.parent:
         folder = folder.parent
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"cannot write {path}: {folder} is a file, not a folder")
     if not folder.is_dir():
         raise InputError(f"cannot write {path}: folder {folder} does not exist")
     if not os.access(folder, os.W_OK):

@@ -91,6 +91,15 @@ def test_a_file_error_is_reported_by_name_without_a_traceback(tmp_path):
     assert str(blocker) in done.stderr and done.stderr.startswith("underact: error:")
 
 
+def test_a_figures_folder_that_is_a_file_is_refused_before_the_runs(tmp_path):
+    blocker = tmp_path / "afile"
+    blocker.write_text("")
+    done = underact("realaigym", "--quick", "--robot", "acrobot", "--methods", "collocated", "--figures", blocker,
+                    "--json", tmp_path / "out.json")
+    assert done.returncode == 1 and "Traceback" not in done.stderr
+    assert f"cannot write {blocker / 'figure.png'}: {blocker} is a file, not a folder" in done.stderr
+
+
 def test_an_output_of_an_unknown_kind_is_refused_before_the_run(tmp_path):
     done = underact("swingup", URDF / "acrobot.urdf", "--duration", "100", "--plot", tmp_path / "run.jpg")
     assert done.returncode == 1 and "use .png, .svg or .pdf" in done.stderr

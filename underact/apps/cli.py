@@ -15,6 +15,7 @@ import sys
 import time
 from collections.abc import Sequence
 from importlib.metadata import version
+from pathlib import Path
 
 import numpy as np
 
@@ -255,6 +256,8 @@ def _check_outputs(args) -> None:
         output_path(args.html, PAGE_SUFFIXES)
     if getattr(args, "json", None):
         output_path(args.json, (".json",))
+    if getattr(args, "figures", None):  # a folder the runs fill, made if missing
+        output_path(Path(args.figures) / "figure.png", (".png",), creates_folders=True)
 
 
 def run_realaigym(args) -> int:
@@ -359,8 +362,6 @@ def _gains(args) -> dict:
 
 
 def run_robustness(args) -> int:
-    from pathlib import Path
-
     from ..studies import runs
     from ..studies.battery import battery
     from ..studies.executors import executor_from
