@@ -150,6 +150,25 @@ def test_upright_and_hanging_follow_paper_convention(acrobot, pendubot):
         np.testing.assert_allclose(system.hanging_configuration(), [-np.pi / 2, 0.0], atol=1e-9)
 
 
+def test_an_extremum_at_a_joint_limit_stays_at_the_limit(tmp_path):
+    """A prismatic elbow along the link, limited to +-0.5 m: upright and hanging
+    it pushes to its outer stop, where gravity's pull on it does not vanish.
+    The Newton polish on phi = 0 used to step the elbow off to -7e13 m; it
+    now polishes the shoulder alone (its phi vanishes) and leaves the stop."""
+    text = (URDF / "acrobot.urdf").read_text()
+    text = text.replace('name="elbow" type="continuous"', 'name="elbow" type="prismatic"')
+    text = text.replace('<axis xyz="0 -1 0"/>\n  </joint>\n\n  <transmission',
+                        '<axis xyz="1 0 0"/><limit lower="-0.5" upper="0.5" effort="10" velocity="1"/>\n'
+                        '  </joint>\n\n  <transmission')
+    (tmp_path / "prismatic.urdf").write_text(text)
+    system = ua.load(tmp_path / "prismatic.urdf")
+    assert [j.kind for j in system.joints] == ["continuous", "prismatic"]
+    for q, shoulder in ((system.upright_configuration(), np.pi / 2), (system.hanging_configuration(), -np.pi / 2)):
+        np.testing.assert_allclose(q, [shoulder, 0.5], atol=1e-9)
+        phi = system.dynamics(q, [0.0, 0.0]).phi
+        assert abs(phi[0]) < 1e-9 and abs(phi[1]) > 1.0  # the stop holds the elbow against gravity
+
+
 def test_gravity_setting_scales_phi(rng):
     root = URDF / "acrobot.urdf"
     default, paper = ua.load(root), ua.load(root, gravity=9.8)

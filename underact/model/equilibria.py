@@ -17,7 +17,8 @@ def potential_extremum(model: pin.Model, data: pin.Data, coordinates: Coordinate
     """The configuration of least (``sign`` +1) or greatest (-1) potential
     energy: L-BFGS-B from eight starts drawn in ``starts`` (lower, upper),
     within ``limits`` (per coordinate, None for unbounded), then Newton
-    steps on phi(q) = 0; the coordinates flagged in ``angles`` wrapped to
+    steps on phi(q) = 0 over the coordinates off their limits (see
+    :func:`_polish`); the coordinates flagged in ``angles`` wrapped to
     [-pi, pi). ``data`` is the model's workspace (a long chain's costs
     hundreds of MB: one is reused).
 
@@ -41,19 +42,41 @@ def potential_extremum(model: pin.Model, data: pin.Data, coordinates: Coordinate
     if best is None:
         raise ModelError(f"the potential energy is not finite anywhere tried (|g| = "
                          f"{np.max(np.abs(model.gravity.linear)):g} m/s^2 overflows it)")
-    best = wrap_angles(_polish(model, data, coordinates, best), angles)
+    best = wrap_angles(_polish(model, data, coordinates, best, limits), angles)
     best[np.abs(best) < 1e-9] = 0.0
     return best
 
 
-def _polish(model: pin.Model, data: pin.Data, coordinates: Coordinates, q: np.ndarray) -> np.ndarray:
+def _polish(model: pin.Model, data: pin.Data, coordinates: Coordinates, q: np.ndarray,
+            limits: list[tuple[float | None, float | None]]) -> np.ndarray:
     """Newton steps on the gravity torque phi(q) = 0 (a few digits more than
-    the optimizer gives)."""
+    the optimizer gives) over the coordinates off their limits: at a limit
+    the extremum is the limit's, where phi need not vanish (a prismatic
+    joint pushed to its stop), and a step there ran off to 1e13 m. The
+    steps are kept only if they stay within the limits and shrink phi."""
+    free = np.array([not _at_limit(x, *bounds) for x, bounds in zip(q, limits)])
+    if not free.any():
+        return q
+
+    def gravity(q):
+        return pin.computeGeneralizedGravity(model, data, coordinates.to_pinocchio(q))[free]
+
+    start, polished = gravity(q), q.copy()
     for _ in range(20):
-        qp = coordinates.to_pinocchio(q)
-        phi = pin.computeGeneralizedGravity(model, data, qp)
+        phi = gravity(polished)
         if np.max(np.abs(phi)) < 1e-13:
             break
-        jac = pin.computeGeneralizedGravityDerivatives(model, data, qp)
-        q = q - np.linalg.lstsq(jac, phi, rcond=None)[0]
+        jac = pin.computeGeneralizedGravityDerivatives(model, data, coordinates.to_pinocchio(polished))
+        polished[free] -= np.linalg.lstsq(jac[np.ix_(free, free)], phi, rcond=None)[0]
+    within = all(_inside(x, *bounds) for x, bounds in zip(polished, limits))
+    if within and np.max(np.abs(gravity(polished))) <= np.max(np.abs(start)):
+        return polished
     return q
+
+
+def _at_limit(x: float, lower: float | None, upper: float | None) -> bool:
+    return any(bound is not None and abs(x - bound) <= 1e-9 * (1.0 + abs(bound)) for bound in (lower, upper))
+
+
+def _inside(x: float, lower: float | None, upper: float | None) -> bool:
+    return (lower is None or x >= lower) and (upper is None or x <= upper)
