@@ -28,7 +28,7 @@ from support import URDF
 from underact.apps.cli import main
 from underact.exceptions import InputError
 from underact.viz import playback
-from underact.viz.playback import export_html, play
+from underact.viz.playback import check_visuals, export_html, play
 
 ACROBOT = URDF / "acrobot.urdf"
 SHARE = Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix" / "share"
@@ -546,6 +546,25 @@ def test_a_missing_mesh_is_named_and_its_link_drawn_as_a_rod(tmp_path):
     assert "/meshcat/underact/robot/joint1/link1_0" in drawn  # the meshes that exist
     assert drawn["/meshcat/underact/robot/joint2/rod-tip"]["geometries"][0]["type"] == "CylinderGeometry"
     assert not any(path.startswith("/meshcat/underact/robot/joint2/link2") for path in drawn)
+
+
+def test_a_mesh_playback_cannot_draw_is_refused_before_anything_runs(tmp_path):
+    """check_visuals (which the command line calls before a run) names the file
+    and its link; before, a PLY mesh failed only when the page was drawn."""
+    (tmp_path / "robot" / "meshes").mkdir(parents=True)
+    (tmp_path / "robot" / "meshes" / "tri.ply").write_text(
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+        "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n")
+    path = tmp_path / "robot" / "ply.urdf"
+    path.write_text(re.sub(r"package://[^\"]*/link2\.stl", "meshes/tri.ply", DOUBLE_PENDULUM.read_text()))
+    pendulum = ua.load(path, passive=["joint1"])
+    message = re.escape(f"mesh {tmp_path / 'robot' / 'meshes' / 'tri.ply'} of link 'link2' is a file playback "
+                        "cannot draw; it draws boxes, cylinders, spheres and .stl, .obj, .dae meshes")
+    with pytest.raises(ua.ModelError, match=message):
+        check_visuals(pendulum)
+    with pytest.raises(ua.ModelError, match=message):
+        export_html(pendulum, two_modes(pendulum), tmp_path / "x.html")
+    assert not (tmp_path / "x.html").exists()
 
 
 def test_example_robot_data_meshes_need_no_package_dir(tmp_path):

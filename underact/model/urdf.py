@@ -160,11 +160,14 @@ class MeshReport:
     outside : tuple of pathlib.Path
         Found meshes that lie outside the URDF's folder and the package
         folders (their files would be inlined into a shared HTML page).
+    found : tuple of (str, pathlib.Path)
+        (link, file) of every mesh that was found.
     """
 
     text: str
     missing: tuple[tuple[str, str], ...]
     outside: tuple[Path, ...]
+    found: tuple[tuple[str, Path], ...] = ()
 
 
 def resolve_meshes(document: UrdfDocument, package_dirs: Sequence[str | Path]) -> MeshReport:
@@ -173,7 +176,7 @@ def resolve_meshes(document: UrdfDocument, package_dirs: Sequence[str | Path]) -
     the normalized document has them (absolute)."""
     robot = ET.fromstring(document.text)
     roots = [document.folder.resolve(), *(Path(p).resolve() for p in package_dirs)]
-    missing, outside = [], []
+    missing, outside, meshes = [], [], []
     for link in robot.iter("link"):
         for visual in list(link.findall("visual")):
             mesh = visual.find("geometry/mesh")
@@ -186,9 +189,11 @@ def resolve_meshes(document: UrdfDocument, package_dirs: Sequence[str | Path]) -
                 link.remove(visual)
                 continue
             mesh.set("filename", str(found))
+            meshes.append((link.get("name", ""), found))
             if not any(found.resolve().is_relative_to(root) for root in roots):
                 outside.append(found)
-    return MeshReport(ET.tostring(robot, encoding="unicode"), tuple(missing), tuple(dict.fromkeys(outside)))
+    return MeshReport(ET.tostring(robot, encoding="unicode"), tuple(missing), tuple(dict.fromkeys(outside)),
+                      tuple(meshes))
 
 
 def build_visual_model(model: pin.Model, text: str, package_dirs: Sequence[str | Path],

@@ -80,6 +80,7 @@ _MAX_ELEVATION = np.radians(75.0)
 
 _VIEWER_JS = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
 _MESH_FORMATS = (".stl", ".obj", ".dae")
+_DRAWN = f"it draws boxes, cylinders, spheres and {', '.join(_MESH_FORMATS)} meshes"
 
 # meshcat's cylinders stand along y (three.js), URDF ones along z.
 _Y_TO_Z = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
@@ -404,7 +405,8 @@ def check_visuals(system: System) -> MeshReport | None:
 
     A missing mesh is warned about with its path (the link is drawn as a
     rod); so is a mesh outside the URDF's folder and the package folders,
-    whose file an exported page inlines.
+    whose file an exported page inlines. A mesh of a format playback cannot
+    draw is an error.
 
     Parameters
     ----------
@@ -415,10 +417,19 @@ def check_visuals(system: System) -> MeshReport | None:
     -------
     MeshReport or None
         What was found (None without a URDF).
+
+    Raises
+    ------
+    ModelError
+        A found mesh is not an STL, OBJ or COLLADA file, naming it and its link.
     """
     if check_system(system).urdf_path is None:
         return None
     report = resolve_meshes(read_urdf(system.urdf_path), system.package_dirs)
+    for link, mesh in report.found:
+        if mesh.suffix.lower() not in _MESH_FORMATS:
+            raise ModelError(f"{system.urdf_path}: mesh {mesh} of link {link!r} is a file playback cannot draw; "
+                             f"{_DRAWN}")
     for link, mesh in report.missing:
         warnings.warn(f"{system.urdf_path}: mesh {mesh} of link {link!r} not found (package:// paths are looked "
                       f"up in {system.package_dirs}); the link is drawn as a rod", UnderactWarning, stacklevel=3)
@@ -463,8 +474,7 @@ def _shape(visual: pin.GeometryObject, urdf: Path) -> tuple[mg.Geometry, np.ndar
     if mesh.suffix.lower() in _MESH_FORMATS:
         return _MeshFile(mesh), np.diag([*visual.meshScale, 1.0])
     raise ModelError(
-        f"{urdf}: visual {visual.name!r} is a {kind} ({visual.meshPath}), which playback cannot draw; "
-        f"it draws boxes, cylinders, spheres and {', '.join(_MESH_FORMATS)} meshes"
+        f"{urdf}: visual {visual.name!r} is a {kind} ({visual.meshPath}), which playback cannot draw; {_DRAWN}"
     )
 
 
