@@ -78,7 +78,7 @@ def test_the_cli_reports_a_damaged_journal_on_stderr_without_a_traceback(tmp_pat
     out = tmp_path / "robustness-out"
     out.mkdir()
     (out / "runs.jsonl").write_bytes(b"\xff garbage\n")
-    done = subprocess.run([sys.executable, "-m", "underact.apps.cli", "robustness", "acrobot", "--duration", "0.1",
+    done = subprocess.run([sys.executable, "-m", "underact.apps.cli", "robustness", "acrobot", "--duration", "2",
                            "--effects", "mass", "--out", str(out)], capture_output=True, text=True, timeout=600)
     assert done.returncode == 1
     assert "is not a journal" in done.stderr and "Traceback" not in done.stderr
@@ -87,7 +87,8 @@ def test_the_cli_reports_a_damaged_journal_on_stderr_without_a_traceback(tmp_pat
 @pytest.mark.parametrize("study", ["battery", "tune", "basin", "gain_sweep"])
 @pytest.mark.parametrize("steps, message", [(dict(duration=-1.0), "duration must be positive"),
                                             (dict(duration=float("nan")), "duration must be finite"),
-                                            (dict(dt=0.0), "dt must be positive")])
+                                            (dict(dt=0.0), "dt must be positive"),
+                                            (dict(duration=1.5), r"1.5 s is shorter than the criterion's hold 2 s")])
 def test_a_study_refuses_bad_steps_before_it_writes_a_journal(tmp_path, acrobot, study, steps, message):
     """Otherwise the refused job's journal would stay behind, and the corrected
     command would be refused as 'another job' until the file is removed."""

@@ -261,16 +261,16 @@ def test_tuning_improves_the_objective_under_a_binding_limit(name, request):
 def test_cli_robustness_tune_and_swingup_with_gains(tmp_path, capsys):
     urdf = str(URDF / "acrobot.urdf")
     out = tmp_path / "battery"
-    assert main(["robustness", urdf, "--effects", "lag", "--repeats", "1", "--duration", "1",
+    assert main(["robustness", urdf, "--effects", "lag", "--repeats", "1", "--duration", "2",
                  "--out", str(out)]) == 0
     assert "lag" in capsys.readouterr().out
     assert {p.name for p in out.iterdir()} == {"runs.jsonl", "robustness.json", "robustness.png"}
     gains = tmp_path / "gains.json"
-    code = main(["tune", urdf, "--method", "noncollocated", "--budget", "8", "--duration", "1",
+    code = main(["tune", urdf, "--method", "noncollocated", "--budget", "8", "--duration", "2",
                  "--out", str(gains)])
-    assert code in (0, 3)  # 1 s is too short to balance; the file is written either way
+    assert code in (0, 3)  # 2 s is too short to balance; the file is written either way
     assert set(load_gains(gains, "noncollocated")) >= {"kp", "kd", "threshold", "R"}
     assert main(["swingup", urdf, "--method", "noncollocated", "--gains", str(gains),
-                 "--duration", "0.5"]) in (0, 3)
+                 "--duration", "3"]) in (0, 3)
     assert main(["swingup", urdf, "--gains", str(gains)]) == 1
     assert "noncollocated" in capsys.readouterr().err

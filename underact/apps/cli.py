@@ -193,10 +193,13 @@ def _step(args, optimized: dict) -> float:
 
 def run_swingup(args) -> int:
     from ..control.swing_up import swing_up
-    from ..simulation.metrics import evaluate_swing_up
+    from ..simulation.metrics import BALANCE_HOLD, evaluate_swing_up
     from ..simulation.simulate import simulate
 
     _check_outputs(args)  # before the run, not after it
+    if not args.duration >= BALANCE_HOLD:
+        raise InputError(f"--duration {args.duration:g} s is shorter than the {BALANCE_HOLD:g} s at the end "
+                         "that must be balanced for the swing-up to count")
     system = _load(args)
     if args.html:
         from ..viz.playback import check_visuals

@@ -11,7 +11,11 @@ from .._checks import nonnegative_number, positive_number
 from ..exceptions import InputError
 from ..model.system import System, check_system
 
-__all__ = ["SwingUpResult", "evaluate_swing_up", "RealAIGymScore", "realaigym_score", "REALAIGYM_NORMALIZERS"]
+__all__ = ["SwingUpResult", "evaluate_swing_up", "BALANCE_HOLD", "RealAIGymScore", "realaigym_score",
+           "REALAIGYM_NORMALIZERS"]
+
+#: Seconds at the end of a run that :func:`evaluate_swing_up` requires balanced, by default.
+BALANCE_HOLD = 3.0
 
 
 @dataclass(frozen=True)
@@ -49,7 +53,7 @@ class SwingUpResult:
                 f"saturated {100 * self.saturated_fraction:.1f}% of samples")
 
 
-def evaluate_swing_up(system: System, trajectory, goal=None, hold: float = 3.0,
+def evaluate_swing_up(system: System, trajectory, goal=None, hold: float = BALANCE_HOLD,
                       tolerance: float = 0.05) -> SwingUpResult:
     """Success means every joint within ``tolerance`` (rad) of ``goal`` for
     the last ``hold`` seconds of the run.

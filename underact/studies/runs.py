@@ -35,8 +35,10 @@ class WorkItem:
     """One picklable work item: closed-loop runs of one controller from the rows of
     ``Q0``/``V0`` (each (N, n)), under ``perturbation`` (None: the nominal
     plant). Stochastic effects of row i draw from ``SeedSequence(seed + (i,))``.
-    A bad ``duration`` or ``dt`` raises :class:`InputError` as the item is
-    made, so a study refuses it before it opens a journal or starts a run.
+    A bad ``duration`` or ``dt``, or a duration shorter than the
+    criterion's ``hold`` (no run could succeed), raises :class:`InputError`
+    as the item is made, so a study refuses it before it opens a journal or
+    starts a run.
     """
 
     key: str
@@ -52,6 +54,9 @@ class WorkItem:
 
     def __post_init__(self) -> None:
         check_steps(self.duration, self.dt, None, 1)
+        if self.duration < self.criterion.hold:
+            raise InputError(f"duration {self.duration:g} s is shorter than the criterion's hold "
+                             f"{self.criterion.hold:g} s: no run could succeed")
 
 
 def run(item: WorkItem) -> list[dict]:
