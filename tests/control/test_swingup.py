@@ -8,11 +8,13 @@ scales, so the small Acrobot below uses them untouched.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 import underact as ua
-from support import small_acrobot_urdf
+from support import URDF, small_acrobot_urdf
 from underact.control import ConstantReference
 
 SMALL_TORQUE_LIMIT = 6.0  # N m
@@ -143,3 +145,35 @@ def test_holding_torque_above_the_limit_is_refused(acrobot):
 def test_noncollocated_recipe_refuses_a_passive_joint_above_the_base(pendubot):
     with pytest.raises(ua.InputError, match="passive joint at the base.*'elbow'.*collocated"):
         ua.swing_up(pendubot, method="noncollocated")
+
+
+def test_a_run_that_leaves_the_joint_limits_does_not_count(tmp_path, capsys):
+    """The simulation has no joint stops, so the recipe's elbow swings far past
+    a URDF's +-0.3 rad: the run balances at the end, but it is not a swing-up
+    the robot could do, and the evaluation and the command say so."""
+    from underact.apps.cli import main
+
+    text = (URDF / "acrobot.urdf").read_text().replace('name="elbow" type="continuous"',
+                                                       'name="elbow" type="revolute"')
+    text = text.replace('<origin xyz="1.0 0 0" rpy="0 0 0"/>\n    <axis xyz="0 -1 0"/>',
+                        '<origin xyz="1.0 0 0" rpy="0 0 0"/>\n    <axis xyz="0 -1 0"/>'
+                        '<limit lower="-0.3" upper="0.3" effort="20" velocity="5"/>')
+    path = tmp_path / "limited.urdf"
+    path.write_text(text)
+    system = ua.load(path)
+    assert (system.joints[1].lower, system.joints[1].upper) == (-0.3, 0.3)
+    trajectory = ua.simulate(system, ua.swing_up(system), system.hanging_configuration(), np.zeros(2),
+                             duration=20.0)
+    assert np.max(np.abs(trajectory.q[:, 1])) > 0.3
+    result = ua.evaluate_swing_up(system, trajectory)
+    assert result.outside_limits == ("elbow",) and not result.success
+    assert "outside the position limits of elbow" in str(result)
+    free = ua.load(URDF / "acrobot.urdf")  # the same run on continuous joints counts
+    assert ua.evaluate_swing_up(free, trajectory).success
+    on_the_stops = trajectory.q.copy()
+    on_the_stops[:, 1] = np.clip(on_the_stops[:, 1], -0.3, 0.3)  # samples on a limit are within it
+    assert ua.evaluate_swing_up(system, dataclasses.replace(trajectory, q=on_the_stops)).outside_limits == ()
+    assert main(["swingup", str(path)]) == 3
+    said = capsys.readouterr()
+    assert "joint limits:    left by elbow" in said.out and "position limits of elbow" in said.err
+

@@ -222,6 +222,8 @@ def run_swingup(args) -> int:
         print(f"plan given up:   {'never' if lost is None else f'at {lost:.3f} s, {args.recovery} swing-up after'}")
     print(f"peak torque:     {np.round(result.peak_torque, 3).tolist()} N m")
     print(f"final error:     {result.final_error:.4g} rad")
+    if result.outside_limits:
+        print(f"joint limits:    left by {', '.join(result.outside_limits)} (the simulation has no joint stops)")
     print(f"balanced:        {'yes' if result.success else 'no'}")
     if args.csv:
         print(f"trajectory:      {trajectory.save(args.csv)}")
@@ -237,7 +239,8 @@ def run_swingup(args) -> int:
         print(f"animation:       {page}")
     if not result.success:
         print(f"underact: {args.urdf}: did not swing up and balance within {args.duration:g} s"
-              + (f" under a {args.torque_limit:g} N m limit" if args.torque_limit else ""),
+              + (f" under a {args.torque_limit:g} N m limit" if args.torque_limit else "")
+              + (f" and the position limits of {', '.join(result.outside_limits)}" if result.outside_limits else ""),
               file=sys.stderr)
         return 3
     return 0

@@ -26,7 +26,8 @@ class SwingUpResult:
     ----------
     success : bool
         Every joint within the tolerance of the goal for the last ``hold``
-        seconds, in a run at least ``hold`` long.
+        seconds, in a run at least ``hold`` long, and no joint outside its
+        position limits at any sample.
     swing_up_time : float or None
         Time (s) of the first sample in the ``"balance"`` mode (the switch to
         balance of a :class:`~underact.Supervisor`); None if never.
@@ -37,6 +38,10 @@ class SwingUpResult:
         max |tau| per active joint over the run (m,) (N m).
     saturated_fraction : float
         Fraction of the samples at which the controller clipped its torque.
+    outside_limits : tuple of str
+        The joints whose position left the URDF's limits (lower, upper) at
+        some sample: the simulation has no joint stops, so such a run went
+        where the robot cannot.
     """
 
     success: bool
@@ -44,19 +49,22 @@ class SwingUpResult:
     final_error: float
     peak_torque: np.ndarray
     saturated_fraction: float
+    outside_limits: tuple[str, ...] = ()
 
     def __str__(self) -> str:
         when = f"{self.swing_up_time:.3f} s" if self.swing_up_time is not None else "never"
         verdict = "balanced" if self.success else "NOT balanced"
+        beyond = f", outside the position limits of {', '.join(self.outside_limits)}" if self.outside_limits else ""
         return (f"{verdict}: switched to balance at {when}, final error {self.final_error:.3g} rad, "
                 f"peak |tau| = {np.round(self.peak_torque, 3).tolist()}, "
-                f"saturated {100 * self.saturated_fraction:.1f}% of samples")
+                f"saturated {100 * self.saturated_fraction:.1f}% of samples{beyond}")
 
 
 def evaluate_swing_up(system: System, trajectory, goal=None, hold: float = BALANCE_HOLD,
                       tolerance: float = 0.05) -> SwingUpResult:
     """Success means every joint within ``tolerance`` (rad) of ``goal`` for
-    the last ``hold`` seconds of the run.
+    the last ``hold`` seconds of the run, and within its position limits
+    throughout (which the simulation does not enforce).
 
     Parameters
     ----------
@@ -76,7 +84,8 @@ def evaluate_swing_up(system: System, trajectory, goal=None, hold: float = BALAN
     -------
     SwingUpResult
         Success, the switch time to balance, the final error, the peak
-        torque and the fraction of saturated samples.
+        torque, the fraction of saturated samples and the joints that left
+        their position limits.
 
     Raises
     ------
@@ -93,9 +102,19 @@ def evaluate_swing_up(system: System, trajectory, goal=None, hold: float = BALAN
     window = trajectory.t >= trajectory.t[-1] - hold
     errors = np.abs(system.wrap(trajectory.q[window] - goal))
     final_error = float(np.max(errors))
-    success = bool(trajectory.duration >= hold and final_error < tolerance)
+    outside = _outside_limits(system, trajectory.q)
+    success = bool(trajectory.duration >= hold and final_error < tolerance and not outside)
     return SwingUpResult(success, trajectory.first_time("balance"), final_error,
-                         trajectory.peak_torque, float(np.mean(trajectory.saturated)))
+                         trajectory.peak_torque, float(np.mean(trajectory.saturated)), outside)
+
+
+def _outside_limits(system: System, q: np.ndarray) -> tuple[str, ...]:
+    """The joints whose position leaves [lower, upper] at some sample of ``q`` (T, n)."""
+    lower = np.array([joint.lower for joint in system.joints])
+    upper = np.array([joint.upper for joint in system.joints])
+    slack = 1e-9 * (1.0 + np.maximum(np.abs(lower), np.abs(upper)))
+    left = np.any((q < lower - slack) | (q > upper + slack), axis=0)
+    return tuple(joint.name for joint, out in zip(system.joints, left) if out)
 
 
 #: RealAIGym's normalizers of the v2 score (``analysis/leaderboard.py``).
