@@ -124,3 +124,19 @@ def test_the_plan_does_not_depend_on_the_threads_that_evaluate_it(realaigym_acro
     np.testing.assert_array_equal(one.q, two.q)
     with pytest.raises(ua.InputError, match="threads"):
         ua.plan_swing_up(realaigym_acrobot, duration=2.0, threads=0)
+
+
+def test_a_plan_given_for_another_model_is_warned_about(realaigym_acrobot, plan):
+    """One RK4 step from each sample with its torque lands on the next sample
+    for the plan's own model (to the solver's tolerance); under a gravity 20 %
+    stronger it does not, and tracking that plan fights its torques."""
+    import warnings
+
+    stronger = ua.load(ua.models.path("realaigym_acrobot"), gravity=1.2 * realaigym_acrobot.gravity)
+    assert plan.mismatch(realaigym_acrobot) < 1e-6
+    assert plan.mismatch(stronger) > 0.05
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ua.swing_up(realaigym_acrobot, method="optimized", plan=plan, torque_limit=LIMIT)
+    with pytest.warns(ua.UnderactWarning, match="the plan does not fit .*realaigym_acrobot.urdf.* plan again"):
+        ua.swing_up(stronger, method="optimized", plan=plan, torque_limit=LIMIT)

@@ -3,10 +3,12 @@ scale-aware defaults."""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from .._checks import finite_number, positive_number
-from ..exceptions import InputError, TorqueLimitError
+from ..exceptions import InputError, TorqueLimitError, UnderactWarning
 from ..model.scales import natural_frequency, torque_scale
 from ..model.system import System, check_system
 from ..planning import SwingUpPlan, plan_swing_up
@@ -138,6 +140,11 @@ EXIT_RATIO = 25.0
 #: kept 75.2, 77.1 and 78.1 % of the runs (docs/robustness.md).
 RECOVERY_RATIO = 60.0
 
+#: A given plan whose :meth:`~underact.planning.SwingUpPlan.mismatch` with the
+#: system exceeds this (about a 1 % error in its dynamics) is warned about:
+#: it was made for another model. A gravity of 9.81 against 9.8 gives 6e-4.
+PLAN_MISMATCH = 0.01
+
 
 def swing_up(
     system: System,
@@ -205,7 +212,9 @@ def swing_up(
     plan
         For ``optimized``: a :class:`~underact.planning.SwingUpPlan`, or the
         ``.npz`` file of one saved by :meth:`~underact.planning.SwingUpPlan.save`
-        (default: plan now, from hanging rest).
+        (default: plan now, from hanging rest). A given plan made for other
+        dynamics (its :meth:`~underact.planning.SwingUpPlan.mismatch` with
+        ``system`` above :data:`PLAN_MISMATCH`) is warned about.
     tracking
         For ``optimized``: ``"tvlqr"``, ``"pfl"`` or ``"noncollocated"``.
     handover
@@ -303,6 +312,7 @@ def _optimized(system: System, goal, limit, plan, tracking: str, gains: dict) ->
     elif not isinstance(plan, SwingUpPlan):
         plan = SwingUpPlan.load(plan)
     tracker = TVLQR(system, plan, Q=gains.get("Q"), R=_balance_R(system, gains), torque_limit=limit)
+    _check_fit(system, plan)
     if tracking == "tvlqr":
         return tracker
     bandwidth = TRACKING_BANDWIDTH * natural_frequency(system)
@@ -313,6 +323,17 @@ def _optimized(system: System, goal, limit, plan, tracking: str, gains: dict) ->
     threshold = gains.get("threshold", _default_threshold(tracker.balance, REACH))
     return Supervisor(follower, tracker.balance, threshold=threshold,
                       exit_threshold=gains.get("exit_threshold", EXIT_RATIO * threshold), earliest=plan.duration)
+
+
+def _check_fit(system: System, plan: SwingUpPlan) -> None:
+    """Warn when a given plan was made for other dynamics than the system's
+    (its tracker then fights the plan's own torques)."""
+    mismatch = plan.mismatch(system)
+    if mismatch > PLAN_MISMATCH:
+        warnings.warn(f"the plan does not fit {system.source}: its torques move this robot off the plan by "
+                      f"{100 * mismatch:.3g} % of the plan's own velocity change per step (it was made for other "
+                      "masses, lengths or gravity?); plan again with plan_swing_up(system)", UnderactWarning,
+                      stacklevel=4)
 
 
 def _balance_R(system: System, gains: dict) -> np.ndarray:

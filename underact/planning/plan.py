@@ -162,6 +162,34 @@ class SwingUpPlan:
         plan.check()
         return plan
 
+    def mismatch(self, system) -> float:
+        """How far the plan's torques move ``system`` off the plan.
+
+        From each sample one RK4 step of ``step`` with the sample's torque;
+        the largest velocity error at the next sample, over the largest
+        velocity change of one step along the plan. It is about the relative
+        error of ``system``'s dynamics against the model the plan was made
+        on: 5e-8 for that model (the solver's tolerance), 6e-4 for gravity
+        9.81 against 9.8, 0.4 for the Acrobot's links 60 % heavier.
+
+        Parameters
+        ----------
+        system
+            A System of the plan's joints (as a tracker checks).
+
+        Returns
+        -------
+        float
+            The ratio (dimensionless, >= 0).
+        """
+        from ..model.integration import RK4Stepper
+
+        stepper = RK4Stepper(system)
+        error = max(float(np.max(np.abs(stepper.step(q, v, tau, self.step)[1] - after)))
+                    for q, v, tau, after in zip(self.q[:-1], self.v[:-1], self.tau[:-1], self.v[1:]))
+        change = float(np.max(np.abs(np.diff(self.v, axis=0))))
+        return error / change if change > 0 else error
+
     def check(self) -> None:
         """Refuse arrays that do not describe one plan (shapes, finiteness, times).
 
