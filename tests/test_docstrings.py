@@ -1,4 +1,5 @@
-"""Every public function, class and method documents every parameter.
+"""Every public function, class and method documents every parameter, and
+what it returns.
 
 As python-control's ``docstrings_test.py`` does: walk the public API (the
 ``__all__`` of the package, of each layer and of the user-facing modules),
@@ -99,6 +100,23 @@ def test_every_parameter_is_documented(name, obj):
     assert not missing, f"{name} does not document {missing}"
 
 
+def undocumented_return(obj) -> bool:
+    """Whether a function with a docstring of its own and a return annotation
+    other than None lacks a numpydoc ``Returns`` (or ``Yields``) section."""
+    if inspect.isclass(obj) or not obj.__doc__:
+        return False
+    annotation = inspect.signature(obj).return_annotation
+    if annotation in (inspect.Signature.empty, None, "None"):
+        return False
+    parsed = NumpyDocString(inspect.cleandoc(obj.__doc__))
+    return not (parsed.get("Returns") or parsed.get("Yields"))
+
+
+@pytest.mark.parametrize("name, obj", OBJECTS, ids=[name for name, _ in OBJECTS])
+def test_every_returned_value_is_documented(name, obj):
+    assert not undocumented_return(obj), f"{name} returns a value but has no Returns section"
+
+
 def _base_docstring(qualified: str, owner: str, method: str) -> str | None:
     module = importlib.import_module(qualified.rsplit("." + owner, 1)[0])
     cls = getattr(module, owner.split(".")[0])
@@ -121,3 +139,8 @@ def test_the_walk_finds_the_api_and_the_check_bites():
         """
 
     assert undocumented(half_documented) == ["b"]
+
+    def unsaid() -> float:
+        """A number."""
+
+    assert undocumented_return(unsaid)

@@ -154,7 +154,15 @@ class Equilibrium:
         return self.kind + (" (linearization inconclusive)" if self.inconclusive else "")
 
     def as_dict(self) -> dict:
-        """JSON-ready summary."""
+        """JSON-ready summary.
+
+        Returns
+        -------
+        dict
+            ``state``, ``kind``, ``stability``,
+            ``linearization_inconclusive`` and ``eigenvalues`` as
+            [real, imaginary] pairs.
+        """
         return {
             "state": self.state.tolist(),
             "kind": self.kind,

@@ -111,7 +111,14 @@ def median_call_time(call: Callable[[], object], calls: int = 2000, repeats: int
 
 
 def machine_description() -> dict[str, str | int]:
-    """The CPU, its cores, the Python, Pinocchio and NumPy versions and the date of a run."""
+    """The CPU, its cores, the Python, Pinocchio and NumPy versions and the date of a run.
+
+    Returns
+    -------
+    dict
+        ``cpu``, ``cores``, ``python``, ``pinocchio``, ``numpy`` and
+        ``date`` (YYYY-MM-DD).
+    """
     cpu = platform.processor() or platform.machine()
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():

@@ -117,7 +117,13 @@ class PaperSettings:
 
     @classmethod
     def quick(cls) -> PaperSettings:
-        """Shorter runs and a coarser portrait grid (seconds, for tests)."""
+        """Shorter runs and a coarser portrait grid (seconds, for tests).
+
+        Returns
+        -------
+        PaperSettings
+            The defaults with a 6 s Figure 6 and a 4 x 3 portrait of 2.5 s runs.
+        """
         return replace(cls(), fig6_duration=6.0, portrait_angles=4,
                        portrait_speeds=(-4.0, 0.0, 4.0), portrait_duration=2.5)
 

@@ -150,7 +150,13 @@ class LQR(Controller):
 
     def closed_loop_eigenvalues(self) -> np.ndarray:
         """Eigenvalues of A - B K: all in the open left half plane (continuous
-        time), or inside the unit circle (with ``dt``)."""
+        time), or inside the unit circle (with ``dt``).
+
+        Returns
+        -------
+        numpy.ndarray
+            The 2n eigenvalues, complex (1/s; dimensionless with ``dt``).
+        """
         return np.linalg.eigvals(self.A - self.B @ self.K)
 
     def compute(self, t, q, v):

@@ -53,7 +53,13 @@ class CouplingReport:
     reason: str = ""
 
     def configuration_text(self) -> str:
-        """The worst configuration as ``name=value`` pairs."""
+        """The worst configuration as ``name=value`` pairs.
+
+        Returns
+        -------
+        str
+            Comma-separated, each value to four decimals (rad, or m).
+        """
         return ", ".join(
             f"{name}={value:+.4f}" for name, value in zip(self.joint_names, self.worst_configuration)
         )

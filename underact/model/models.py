@@ -29,7 +29,13 @@ def _folder() -> Path:
 
 
 def names() -> tuple[str, ...]:
-    """The bundled models' names, sorted."""
+    """The bundled models' names, sorted.
+
+    Returns
+    -------
+    tuple of str
+        Names :func:`path` takes, e.g. ``"acrobot"``.
+    """
     return tuple(sorted(p.stem for p in _folder().glob("*.urdf")))
 
 

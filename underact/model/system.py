@@ -730,15 +730,28 @@ class System:
     def upright_configuration(self) -> np.ndarray:
         """The configuration of highest potential energy (every link up).
 
-        Found by maximizing V(q) from several starts; angles wrapped to
-        [-pi, pi). For the paper's Acrobot: (pi/2, 0).
+        Found by maximizing V(q) from several starts, within the joints'
+        position limits; angles wrapped to [-pi, pi). For the paper's
+        Acrobot: (pi/2, 0).
+
+        Returns
+        -------
+        numpy.ndarray
+            q (n,) (rad, or m for a prismatic joint), a copy.
         """
         if self._upright is None:
             self._upright = self._potential_extremum(sign=-1.0)
         return self._upright.copy()
 
     def hanging_configuration(self) -> np.ndarray:
-        """The configuration of lowest potential energy (at rest, hanging)."""
+        """The configuration of lowest potential energy (at rest, hanging).
+
+        Returns
+        -------
+        numpy.ndarray
+            q (n,) (rad, or m for a prismatic joint), a copy; found as
+            :meth:`upright_configuration` is.
+        """
         if self._hanging is None:
             self._hanging = self._potential_extremum(sign=+1.0)
         return self._hanging.copy()
@@ -754,7 +767,13 @@ class System:
 
     def sampling_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Ranges to sample each coordinate over: the URDF limits, or
-        [-pi, pi) for angles without a usable range, [-1, 1] m otherwise."""
+        [-pi, pi) for angles without a usable range, [-1, 1] m otherwise.
+
+        Returns
+        -------
+        lower, upper : numpy.ndarray
+            Bounds (n,) (rad, or m).
+        """
         lower = np.empty(self.n)
         upper = np.empty(self.n)
         for i, joint in enumerate(self.joints):

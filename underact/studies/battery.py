@@ -69,7 +69,14 @@ class BatteryResult:
     units: dict[str, str]
 
     def effect_success(self) -> dict[str, list[tuple[float, float]]]:
-        """Per effect, (size, success fraction) for each size tried."""
+        """Per effect, (size, success fraction) for each size tried.
+
+        Returns
+        -------
+        dict
+            Effect name -> list of (size in the effect's unit, fraction of
+            its runs that succeeded).
+        """
         table: dict[str, dict[float, list[bool]]] = {}
         for record in self.records:
             table.setdefault(record["effect"], {}).setdefault(record["size"], []).append(record["success"])
@@ -77,7 +84,13 @@ class BatteryResult:
                 for effect, sizes in table.items()}
 
     def category_success(self) -> dict[str, float]:
-        """Per category, the fraction of its runs that succeeded."""
+        """Per category, the fraction of its runs that succeeded.
+
+        Returns
+        -------
+        dict
+            Category name -> fraction in [0, 1].
+        """
         hits: dict[str, list[bool]] = {}
         for record in self.records:
             hits.setdefault(record["category"], []).append(record["success"])
@@ -90,7 +103,13 @@ class BatteryResult:
         return float(np.mean(fractions)) if fractions else float("nan")
 
     def table(self) -> str:
-        """A plain-text table: success per effect size, per category, overall."""
+        """A plain-text table: success per effect size, per category, overall.
+
+        Returns
+        -------
+        str
+            The table, one line per effect and per category.
+        """
         nominal = "balanced" if self.nominal["success"] else "NOT balanced"
         when = self.nominal.get("swing_up_time")
         lines = [f"{self.system}, {self.controller['method']}: nominal run {nominal}"

@@ -114,7 +114,14 @@ class SystemSpec:
         return system
 
     def describe(self) -> dict:
-        """Source, partition, gravity and a digest of the model (for journals)."""
+        """Source, partition, gravity and a digest of the model (for journals).
+
+        Returns
+        -------
+        dict
+            JSON-ready ``source``, ``passive``, ``gravity`` and ``model``
+            (16 hex digits of the pickled model's SHA-256).
+        """
         digest = hashlib.sha256(pickle.dumps(self.model)).hexdigest()[:16]
         return {"source": self.source, "passive": list(self.passive), "gravity": self.gravity,
                 "model": digest}

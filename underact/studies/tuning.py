@@ -168,7 +168,13 @@ class TuneResult:
         return len(self.history)
 
     def table(self) -> str:
-        """Starting against tuned gains: cost, swing-up time, energy, peak torque."""
+        """Starting against tuned gains: cost, swing-up time, energy, peak torque.
+
+        Returns
+        -------
+        str
+            A plain-text table, one line per gain set, and the tuned factors.
+        """
         rows = [("start", self.default_cost, self.default_results), ("tuned", self.cost, self.results)]
         lines = [f"{self.system}, {self.method}, {self.evaluations} evaluations",
                  f"{'gains':<8}{'cost':>10}{'success':>9}{'time [s]':>10}{'energy [J]':>12}{'peak [N m]':>12}"]
