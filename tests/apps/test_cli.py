@@ -100,11 +100,14 @@ def test_a_figures_folder_that_is_a_file_is_refused_before_the_runs(tmp_path):
     assert f"cannot write {blocker / 'figure.png'}: {blocker} is a file, not a folder" in done.stderr
 
 
-def test_a_swing_up_shorter_than_the_balance_it_must_hold_is_refused(tmp_path):
-    done = underact("swingup", URDF / "acrobot.urdf", "--duration", "2.9", "--csv", tmp_path / "run.csv")
-    assert done.returncode == 1 and "Traceback" not in done.stderr
-    assert "--duration 2.9 s is shorter than the 3 s at the end that must be balanced" in done.stderr
-    assert not (tmp_path / "run.csv").exists()
+def test_a_swing_up_shorter_than_the_balance_it_must_hold_says_so(tmp_path):
+    """A short run (an animation, say) still runs and writes its files, but
+    it is not called a failed swing-up: it is too short to count."""
+    done = underact("swingup", "acrobot", "--duration", "2.9", "--csv", tmp_path / "run.csv")
+    assert done.returncode == 3 and "Traceback" not in done.stderr
+    assert "balanced:        no (the run is shorter than the 3 s it must hold)" in done.stdout
+    assert "a 2.9 s run is shorter than the 3 s at the end that must be balanced" in done.stderr
+    assert "did not swing up" not in done.stderr and (tmp_path / "run.csv").is_file()
 
 
 def test_an_output_of_an_unknown_kind_is_refused_before_the_run(tmp_path):

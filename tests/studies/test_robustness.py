@@ -271,6 +271,6 @@ def test_cli_robustness_tune_and_swingup_with_gains(tmp_path, capsys):
     assert code in (0, 3)  # 2 s is too short to balance; the file is written either way
     assert set(load_gains(gains, "noncollocated")) >= {"kp", "kd", "threshold", "R"}
     assert main(["swingup", urdf, "--method", "noncollocated", "--gains", str(gains),
-                 "--duration", "3"]) in (0, 3)
+                 "--duration", "0.5"]) == 3  # too short to count, but it runs
     assert main(["swingup", urdf, "--gains", str(gains)]) == 1
     assert "noncollocated" in capsys.readouterr().err

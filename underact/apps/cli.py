@@ -197,9 +197,6 @@ def run_swingup(args) -> int:
     from ..simulation.simulate import simulate
 
     _check_outputs(args)  # before the run, not after it
-    if not args.duration >= BALANCE_HOLD:
-        raise InputError(f"--duration {args.duration:g} s is shorter than the {BALANCE_HOLD:g} s at the end "
-                         "that must be balanced for the swing-up to count")
     system = _load(args)
     if args.html:
         from ..viz.playback import check_visuals
@@ -221,10 +218,12 @@ def run_swingup(args) -> int:
         lost = controller.lost_at
         print(f"plan given up:   {'never' if lost is None else f'at {lost:.3f} s, {args.recovery} swing-up after'}")
     print(f"peak torque:     {np.round(result.peak_torque, 3).tolist()} N m")
-    print(f"final error:     {result.final_error:.4g} rad")
+    short = trajectory.duration < BALANCE_HOLD  # too short to count, whatever it did
+    print(f"final error:     {result.final_error:.4g} rad" + (" (over the whole run)" if short else ""))
     if result.outside_limits:
         print(f"joint limits:    left by {', '.join(result.outside_limits)} (the simulation has no joint stops)")
-    print(f"balanced:        {'yes' if result.success else 'no'}")
+    print(f"balanced:        {'yes' if result.success else 'no'}"
+          + (f" (the run is shorter than the {BALANCE_HOLD:g} s it must hold)" if short else ""))
     if args.csv:
         print(f"trajectory:      {trajectory.save(args.csv)}")
     if args.plot:
@@ -237,6 +236,10 @@ def run_swingup(args) -> int:
 
         page = export_html(system, trajectory, args.html, ghost=system.upright_configuration())
         print(f"animation:       {page}")
+    if short:
+        print(f"underact: {args.urdf}: a {args.duration:g} s run is shorter than the {BALANCE_HOLD:g} s at the end "
+              "that must be balanced for a swing-up to count", file=sys.stderr)
+        return 3
     if not result.success:
         print(f"underact: {args.urdf}: did not swing up and balance within {args.duration:g} s"
               + (f" under a {args.torque_limit:g} N m limit" if args.torque_limit else "")
