@@ -129,7 +129,7 @@ def test_a_robot_name_with_dots_and_slashes_writes_only_under_the_working_folder
     evil.write_text((URDF / "acrobot.urdf").read_text().replace('<robot name="acrobot">',
                                                                   '<robot name="/../../../victim">'))
     done = subprocess.run([sys.executable, "-m", "underact.apps.cli", "robustness", "evil.urdf", "--duration",
-                           "0.2", "--effects", "mass", "--repeats", "1", "--workers", "1"],
+                           "2", "--effects", "mass", "--repeats", "1", "--workers", "1"],
                           cwd=evil.parent, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["work"]  # nothing above the working folder
