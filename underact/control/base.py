@@ -65,8 +65,8 @@ class Controller(ABC):
         """Active torques at time ``t`` and state ``(q, v)``.
 
         ``q`` and ``v`` go on as given when they are finite float arrays of
-        n entries (checked by a few attribute compares and one dot product:
-        this runs at every control step), else through
+        n entries (checked by a few attribute compares and one sum: this
+        runs at every control step), else through
         :meth:`System.check_state`, which converts sequences and raises
         :class:`InputError` naming what is wrong. The compiled laws index
         without bounds checks, so nothing else reaches them.

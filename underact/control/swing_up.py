@@ -307,12 +307,14 @@ def _optimized(system: System, goal, limit, plan, tracking: str, gains: dict) ->
     unknown = set(gains) - {"kp", "kd", "threshold", "exit_threshold", "Q", "R", "torque_weight"}
     if unknown:
         raise InputError(f"unknown gains {sorted(unknown)} for the optimized swing-up")
-    if plan is None:
+    given = plan is not None
+    if not given:
         plan = plan_swing_up(system, torque_limit=limit, goal=goal)
     elif not isinstance(plan, SwingUpPlan):
         plan = SwingUpPlan.load(plan)
     tracker = TVLQR(system, plan, Q=gains.get("Q"), R=_balance_R(system, gains), torque_limit=limit)
-    _check_fit(system, plan)
+    if given:  # (after the tracker has checked the plan's joints)
+        _check_fit(system, plan)
     if tracking == "tvlqr":
         return tracker
     bandwidth = TRACKING_BANDWIDTH * natural_frequency(system)
