@@ -37,6 +37,17 @@ def small_acrobot_urdf(path, lengths=SMALL["lengths"], masses=SMALL["masses"]):
     return path
 
 
+def limited_elbow_acrobot_urdf(path, limit=0.3):
+    """urdf/acrobot.urdf with its elbow a revolute joint limited to
+    [-limit, limit] rad (effort 20 N m)."""
+    elbow = ET.parse(URDF / "acrobot.urdf")
+    joint = next(joint for joint in elbow.getroot().findall("joint") if joint.get("name") == "elbow")
+    joint.set("type", "revolute")
+    ET.SubElement(joint, "limit", lower=str(-limit), upper=str(limit), effort="20", velocity="5")
+    elbow.write(path)
+    return path
+
+
 def module_name(path: Path) -> str:
     """The dotted name of the checkout's module (or package) at ``path``."""
     parts = path.relative_to(PACKAGE.parent).with_suffix("").parts

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import underact as ua
-from support import URDF, small_acrobot_urdf
+from support import URDF, limited_elbow_acrobot_urdf, small_acrobot_urdf
 from underact.control import ConstantReference
 
 SMALL_TORQUE_LIMIT = 6.0  # N m
@@ -153,13 +153,7 @@ def test_a_run_that_leaves_the_joint_limits_does_not_count(tmp_path, capsys):
     the robot could do, and the evaluation and the command say so."""
     from underact.apps.cli import main
 
-    text = (URDF / "acrobot.urdf").read_text().replace('name="elbow" type="continuous"',
-                                                       'name="elbow" type="revolute"')
-    text = text.replace('<origin xyz="1.0 0 0" rpy="0 0 0"/>\n    <axis xyz="0 -1 0"/>',
-                        '<origin xyz="1.0 0 0" rpy="0 0 0"/>\n    <axis xyz="0 -1 0"/>'
-                        '<limit lower="-0.3" upper="0.3" effort="20" velocity="5"/>')
-    path = tmp_path / "limited.urdf"
-    path.write_text(text)
+    path = limited_elbow_acrobot_urdf(tmp_path / "limited.urdf")
     system = ua.load(path)
     assert (system.joints[1].lower, system.joints[1].upper) == (-0.3, 0.3)
     trajectory = ua.simulate(system, ua.swing_up(system), system.hanging_configuration(), np.zeros(2),

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import underact as ua
-from support import URDF
+from support import URDF, limited_elbow_acrobot_urdf
 from underact.apps.cli import main
 from underact.exceptions import InputError
 from underact.studies.battery import battery
@@ -233,6 +233,22 @@ def no_simulation(monkeypatch):
 def test_bad_input_is_refused_before_any_simulation(acrobot, no_simulation, call, message):
     with pytest.raises(InputError, match=message):
         call(acrobot)
+
+
+def test_a_run_outside_the_position_limits_fails_the_criterion(tmp_path):
+    """Two runs that stay at the goal but for one sample early on (between
+    the criterion's sample period, so only a check of every sample sees
+    it), where the elbow is at 0.2 rad and at 0.5 rad: on an elbow limited
+    to +-0.3 rad only the first succeeds; on the continuous elbow both do."""
+    limited = ua.load(limited_elbow_acrobot_urdf(tmp_path / "limited.urdf"))
+    free = ua.load(URDF / "acrobot.urdf")
+    t = np.arange(0.0, 1.0 + 1e-9, 1e-3)
+    goal = free.upright_configuration()
+    Q = np.tile(goal, (len(t), 2, 1))
+    Q[3, :, 1] = [0.2, 0.5]
+    criterion = Criterion(kind="box", hold=0.5, sample_period=0.01)
+    assert criterion.evaluate(limited, goal, t, Q, np.zeros_like(Q))[0].tolist() == [True, False]
+    assert criterion.evaluate(free, goal, t, Q, np.zeros_like(Q))[0].tolist() == [True, True]
 
 
 def _binding_limit(system, method):

@@ -785,6 +785,30 @@ class System:
                 lower[i], upper[i] = -1.0, 1.0
         return lower, upper
 
+    def outside_position_limits(self, q) -> np.ndarray:
+        """Which coordinates of the states ``q`` lie outside the URDF's
+        position limits [lower, upper] (continuous joints have none). The
+        simulation has no joint stops, so a run can go where the robot
+        cannot; the swing-up metrics and the studies' criterion count such
+        a run as failed.
+
+        Parameters
+        ----------
+        q
+            Joint positions (..., n) (rad, or m), in model order.
+
+        Returns
+        -------
+        numpy.ndarray
+            Bool, the shape of ``q``: True where a coordinate is below its
+            lower or above its upper limit by more than rounding (1e-9
+            relative); a sample on a limit is within it.
+        """
+        lower = np.array([joint.lower for joint in self.joints])
+        upper = np.array([joint.upper for joint in self.joints])
+        slack = 1e-9 * (1.0 + np.maximum(np.abs(lower), np.abs(upper)))
+        return (q < lower - slack) | (q > upper + slack)
+
     def __repr__(self) -> str:
         return (
             f"System({Path(self.source).name if self.urdf_path else self.source!s}, "

@@ -110,10 +110,7 @@ def evaluate_swing_up(system: System, trajectory, goal=None, hold: float = BALAN
 
 def _outside_limits(system: System, q: np.ndarray) -> tuple[str, ...]:
     """The joints whose position leaves [lower, upper] at some sample of ``q`` (T, n)."""
-    lower = np.array([joint.lower for joint in system.joints])
-    upper = np.array([joint.upper for joint in system.joints])
-    slack = 1e-9 * (1.0 + np.maximum(np.abs(lower), np.abs(upper)))
-    left = np.any((q < lower - slack) | (q > upper + slack), axis=0)
+    left = np.any(system.outside_position_limits(q), axis=0)
     return tuple(joint.name for joint, out in zip(system.joints, left) if out)
 
 

@@ -27,7 +27,10 @@ class Criterion:
 
     Either way the condition must hold from some time until the end of the
     run, with at least the last ``hold`` seconds inside; that time is the
-    swing-up time. It is checked every ``sample_period`` seconds.
+    swing-up time. It is checked every ``sample_period`` seconds. A run
+    that leaves a joint's position limits at any sample fails (the
+    simulation has no joint stops), as in
+    :func:`~underact.evaluate_swing_up`.
 
     Attributes
     ----------
@@ -135,7 +138,8 @@ class Criterion:
         -------
         success : numpy.ndarray
             (N,) bool: inside from some time on, with at least the last
-            ``hold`` seconds inside, in a run at least ``hold`` long.
+            ``hold`` seconds inside, in a run at least ``hold`` long that
+            stays within the position limits at every sample.
         time : numpy.ndarray
             (N,) the time (s) from which the run stays inside, NaN if it does
             not end inside.
@@ -143,6 +147,7 @@ class Criterion:
             (N,) the mean of ``max(0, -margin)`` over the last ``hold``
             seconds (dimensionless).
         """
+        within_limits = ~np.any(system.outside_position_limits(Q), axis=(0, 2))  # every sample, not only strided
         stride = max(1, int(round(self.sample_period / (t[1] - t[0])))) if len(t) > 1 else 1
         keep = np.unique(np.r_[np.arange(0, len(t), stride), len(t) - 1])
         t, margin = t[keep], self.margin(system, goal, Q[keep], V[keep])
@@ -150,7 +155,7 @@ class Criterion:
         stays = np.logical_and.accumulate((margin >= 0)[::-1], axis=0)[::-1]
         entered = stays.any(axis=0)
         time = np.where(entered, t[np.argmax(stays, axis=0)], np.nan)
-        success = entered & (time <= t[-1] - self.hold + 1e-9) & (t[-1] - t[0] >= self.hold)
+        success = entered & (time <= t[-1] - self.hold + 1e-9) & (t[-1] - t[0] >= self.hold) & within_limits
         window = t >= t[-1] - self.hold
         shortfall = np.mean(np.maximum(0.0, -margin[window]), axis=0)
         return success, time, shortfall
