@@ -16,6 +16,7 @@ __all__ = [
     "SimulationError",
     "TorqueLimitError",
     "UnderactWarning",
+    "MeshWarning",
 ]
 
 
@@ -54,3 +55,9 @@ class TorqueLimitError(UnderactError):
 class UnderactWarning(UserWarning):
     """Warnings about degraded but defined behaviour (e.g. a damped
     pseudo-inverse near a coupling singularity)."""
+
+
+class MeshWarning(UnderactWarning):
+    """A URDF visual's mesh is missing (the link is drawn as a rod) or lies
+    outside the URDF's folder and the package folders (an exported page
+    carries its whole file)."""

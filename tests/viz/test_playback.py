@@ -11,6 +11,7 @@ import re
 import subprocess
 import sys
 import sysconfig
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -497,6 +498,17 @@ def test_cli_swingup_writes_the_animation(tmp_path, capsys):
     assert animation_clips(page_commands(page))
 
 
+def test_cli_swingup_says_a_mesh_warning_once(tmp_path):
+    """Said before the run (so nothing surprises after it), not again when the page is written."""
+    page = tmp_path / "swing.html"
+    with warnings.catch_warnings(record=True) as said:
+        warnings.simplefilter("always")
+        code = main(["swingup", str(_mesh_outside_the_folder(tmp_path)), "--passive", "joint1",
+                     "--method", "noncollocated", "--duration", "0.1", "--html", str(page)])
+    assert code == 3 and page.exists()  # 3: too short to balance, written all the same
+    assert [str(w.message).count("outside the URDF's folder") for w in said if w.category is ua.MeshWarning] == [1]
+
+
 def test_cli_play_html_writes_the_file_and_exits(acrobot, tmp_path, capsys):
     saved = swing(acrobot, [1.0, 0.0], duration=1.0).save(tmp_path / "run.csv")
     page = tmp_path / "run.html"
@@ -575,7 +587,8 @@ def test_example_robot_data_meshes_need_no_package_dir(tmp_path):
     assert len(meshes) == 3
 
 
-def test_a_mesh_outside_the_urdf_folder_is_warned_about(tmp_path):
+def _mesh_outside_the_folder(tmp_path):
+    """example-robot-data's double pendulum with link2's mesh in a sibling folder."""
     elsewhere = tmp_path / "elsewhere" / "link2.stl"
     elsewhere.parent.mkdir()
     elsewhere.write_bytes((DOUBLE_PENDULUM.parents[1] / "meshes" / "link2.stl").read_bytes())
@@ -584,8 +597,12 @@ def test_a_mesh_outside_the_urdf_folder_is_warned_about(tmp_path):
     moved.write_text(DOUBLE_PENDULUM.read_text().replace("package://example-robot-data/robots/"
                                                          "double_pendulum_description/meshes/link2.stl",
                                                          "../elsewhere/link2.stl"))
-    pendulum = ua.load(moved, passive=["joint1"])
-    with pytest.warns(ua.UnderactWarning, match="outside the URDF's folder"):
+    return moved
+
+
+def test_a_mesh_outside_the_urdf_folder_is_warned_about(tmp_path):
+    pendulum = ua.load(_mesh_outside_the_folder(tmp_path), passive=["joint1"])
+    with pytest.warns(ua.MeshWarning, match="outside the URDF's folder"):
         export_html(pendulum, two_modes(pendulum), tmp_path / "x.html")
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+import warnings
 from collections.abc import Sequence
 from importlib.metadata import version
 from pathlib import Path
@@ -22,7 +23,7 @@ import numpy as np
 from .._checks import positive_number
 from .._files import output_path, safe_name
 from ..control.swing_up import FALLBACKS, TRACKERS
-from ..exceptions import InputError, UnderactError
+from ..exceptions import InputError, MeshWarning, UnderactError
 from ..planning.jit import METHODS as PLANNING_METHODS
 
 __all__ = ["main", "build_parser"]
@@ -234,7 +235,9 @@ def run_swingup(args) -> int:
     if args.html:
         from ..viz.playback import export_html
 
-        page = export_html(system, trajectory, args.html, ghost=system.upright_configuration())
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", MeshWarning)  # said before the run
+            page = export_html(system, trajectory, args.html, ghost=system.upright_configuration())
         print(f"animation:       {page}")
     if short:
         print(f"underact: {args.urdf}: a {args.duration:g} s run is shorter than the {BALANCE_HOLD:g} s at the end "

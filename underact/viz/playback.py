@@ -44,7 +44,7 @@ from meshcat.animation import Animation
 
 from .._checks import check_vector, positive_number
 from .._files import atomic_write, output_path
-from ..exceptions import InputError, ModelError, UnderactWarning
+from ..exceptions import InputError, MeshWarning, ModelError, UnderactWarning
 from ..model.system import System, check_system
 from ..model.urdf import MeshReport, build_visual_model, read_urdf, resolve_meshes
 from ..simulation.trajectory import Trajectory
@@ -403,8 +403,8 @@ def check_visuals(system: System) -> MeshReport | None:
     """Find the meshes of a system's URDF visuals before anything is drawn
     (a command checks this before a long run, so nothing fails after it).
 
-    A missing mesh is warned about with its path (the link is drawn as a
-    rod); so is a mesh outside the URDF's folder and the package folders,
+    A missing mesh is warned about (a :class:`~underact.exceptions.MeshWarning`)
+    with its path (the link is drawn as a rod); so is a mesh outside the URDF's folder and the package folders,
     whose file an exported page inlines. A mesh of a format playback cannot
     draw is an error.
 
@@ -432,10 +432,10 @@ def check_visuals(system: System) -> MeshReport | None:
                              f"{_DRAWN}")
     for link, mesh in report.missing:
         warnings.warn(f"{system.urdf_path}: mesh {mesh} of link {link!r} not found (package:// paths are looked "
-                      f"up in {system.package_dirs}); the link is drawn as a rod", UnderactWarning, stacklevel=3)
+                      f"up in {system.package_dirs}); the link is drawn as a rod", MeshWarning, stacklevel=3)
     for mesh in report.outside:
         warnings.warn(f"{system.urdf_path}: mesh {mesh} lies outside the URDF's folder and the package folders; "
-                      "an exported page carries its whole file", UnderactWarning, stacklevel=3)
+                      "an exported page carries its whole file", MeshWarning, stacklevel=3)
     return report
 
 
