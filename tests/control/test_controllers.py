@@ -60,6 +60,26 @@ def test_reference_of_wrong_size_is_refused(acrobot):
         ua.CollocatedPFL(acrobot, ua.ConstantReference([0.0, 0.0]))
 
 
+def test_parts_built_for_another_robot_are_refused(acrobot, pendubot):
+    """The Acrobot and the Pendubot have as many joints and actuators, but
+    the Pendubot's shoulder is its active joint: a reference, a controller
+    or batched dynamics of one must not drive the other's joints."""
+    other = r"was built for .*acrobot.urdf \(n = 2, active joints \['elbow'\] at \[1\]\), but .*pendubot.urdf " \
+            r"has n = 2, active joints \['shoulder'\] at \[0\]"
+    with pytest.raises(ua.InputError, match="reference ArctanReference " + other):
+        ua.CollocatedPFL(pendubot, ua.ArctanReference(acrobot, alpha=1.0))
+    with pytest.raises(ua.InputError, match="controller LQR " + other):
+        ua.simulate(pendubot, ua.LQR(acrobot), pendubot.upright_configuration(), np.zeros(2), duration=0.01)
+    with pytest.raises(ua.InputError, match="controller LQR " + other):
+        ua.batch.simulate_batch(pendubot, ua.LQR(acrobot), np.zeros((2, 2)), np.zeros((2, 2)), duration=0.01)
+    with pytest.raises(ua.InputError, match="controller LQR " + other):
+        ua.batch.control_batch(ua.LQR(acrobot), 0.0, np.zeros((2, 2)), np.zeros((2, 2)),
+                               ua.batch.BatchDynamics(pendubot))
+    # another model of the same robot (a study's perturbed plant) is a plant like any other
+    heavier = ua.load(URDF / "acrobot.urdf", gravity=9.81)
+    assert ua.simulate(heavier, ua.LQR(acrobot), heavier.upright_configuration(), np.zeros(2), duration=0.01)
+
+
 @pytest.mark.parametrize("outer_loop", ["tracking", "realizable"])
 def test_noncollocated_passive_acceleration_equals_v1(acrobot, rng, outer_loop):
     reference = ua.TimeReference(lambda t: (np.pi / 2 + 0.3 * np.sin(t), 0.3 * np.cos(t), -0.3 * np.sin(t)), 1)

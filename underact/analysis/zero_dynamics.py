@@ -300,7 +300,7 @@ class CollocatedZeroDynamics(ZeroDynamics):
     _loop = "collocated"
 
     def __init__(self, system: System, reference: Reference) -> None:
-        reference = check_reference(reference, system.n_active, np.zeros(system.n_active), "active")
+        reference = check_reference(reference, system, system.n_active, np.zeros(system.n_active), "active")
         super().__init__(system, reference, system.passive_index)
         self._feedback = not reference.has_derivatives
         self._allowed_arguments = "t, q1 and q1dot" if self._feedback else "time"
@@ -491,7 +491,7 @@ class NonCollocatedZeroDynamics(ZeroDynamics):
         require_coupling(system)
         if reference is None:
             reference = ConstantReference(system.upright_configuration()[system.passive_index])
-        reference = check_reference(reference, system.n_passive, None, "passive")
+        reference = check_reference(reference, system, system.n_passive, None, "passive")
         if not reference.has_derivatives:
             raise InputError(
                 f"reference {reference!r} is a feedback function of the state; the non-collocated "

@@ -57,7 +57,7 @@ class CollocatedPFL(ModelBasedController):
                  outer_loop: str = "auto", torque_limit=None) -> None:
         super().__init__(system, torque_limit)
         m = system.n_active
-        self.reference = check_reference(reference, m, np.zeros(m), "active")
+        self.reference = check_reference(reference, system, m, np.zeros(m), "active")
         outer = OuterLoop(system, "active", self.reference, kp, kd, outer_loop)
         self.outer_loop, self.kp, self.kd = outer.loop, outer.kp, outer.kd
         self._outer = outer

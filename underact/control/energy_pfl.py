@@ -154,7 +154,7 @@ class EnergyPFL(Controller):
                                    self.kmax / np.tanh(1.0 / self.band), self.kp * w0**2,
                                    self.kv * w0, self.pump * w0, self.kick * w0**2, self.band])
         self._goal = np.ascontiguousarray(goal[system.active_index])
-        self.reference = check_reference(reference, m, self._goal.copy(), "active")
+        self.reference = check_reference(reference, system, m, self._goal.copy(), "active")
         self._rest = self._goal.copy()  # the spring's rest position, updated per call
         self._constant = reference is None
         self._law = EnergyLaw(self._settings, self.kick_direction, angle_flags(system, system.active_index),

@@ -129,7 +129,7 @@ class NonCollocatedPFL(ModelBasedController):
         self.singular_tol = nonnegative_number(singular_tol, "singular_tol")
         # the upright search costs a few optimizer runs: only without a reference
         default = system.upright_configuration()[system.passive_index] if reference is None else None
-        self.reference = check_reference(reference, l, default, "passive")
+        self.reference = check_reference(reference, system, l, default, "passive")
         outer = OuterLoop(system, "passive", self.reference, kp, kd, outer_loop)
         self.outer_loop, self.kp, self.kd = outer.loop, outer.kp, outer.kd
         self._outer = outer

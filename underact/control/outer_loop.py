@@ -4,7 +4,7 @@ linearized output from its reference, eqs. (15)/(38) and (55)/(56)."""
 from __future__ import annotations
 
 from ..exceptions import InputError
-from ..model.system import System
+from ..model.system import System, check_same_joints
 from .base import angle_flags, as_gain
 from .references import ConstantReference, Reference
 
@@ -27,12 +27,17 @@ def check_outer_loop(name: str, reference: Reference) -> str:
     return name
 
 
-def check_reference(reference: Reference | None, size: int, default, what: str) -> Reference:
-    """The reference, or a set point at ``default``; its size must be ``size``."""
+def check_reference(reference: Reference | None, system: System, size: int, default, what: str) -> Reference:
+    """The reference, or a set point at ``default``; its size must be
+    ``size``, and one built for a system must have been built for one whose
+    joints are those of ``system``, active alike."""
     if reference is None:
         return ConstantReference(default)
     if not isinstance(reference, Reference):
         raise InputError(f"reference must be an underact Reference, got {type(reference).__name__}")
+    model = getattr(reference, "system", None)
+    if isinstance(model, System):
+        check_same_joints(model, system, f"reference {type(reference).__name__}")
     if reference.size != size:
         raise InputError(
             f"reference {reference!r} has {reference.size} outputs, but the {what} "

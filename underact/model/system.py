@@ -34,7 +34,7 @@ from .resources import default_package_dirs
 from .tree import kinematic_tree
 from .urdf import build_model, read_urdf
 
-__all__ = ["System", "load", "check_system"]
+__all__ = ["System", "load", "check_system", "check_same_joints"]
 
 #: check_state's marker for "no velocity asked for" (None is refused as a velocity).
 _NO_VELOCITY = object()
@@ -846,3 +846,16 @@ def check_system(system, label: str = "system") -> System:
         hint = " (load it first: underact.load(path))" if isinstance(system, (str, Path)) else ""
         raise InputError(f"{label} must be an underact System{hint}, got {system!r}")
     return system
+
+
+def check_same_joints(model: System, system: System, what: str) -> None:
+    """:class:`InputError` unless ``model`` (the one ``what`` was built for)
+    splits its joints as ``system`` does: as many, with the active ones at
+    the same indices. The two may be different models of one robot (a
+    robustness study's plant), but a torque ordered as one's active joints
+    must drive the same joints of the other."""
+    if model.n != system.n or not np.array_equal(model.active_index, system.active_index):
+        raise InputError(f"{what} was built for {model.source} (n = {model.n}, active joints "
+                         f"{list(model.active_joints)} at {model.active_index.tolist()}), but {system.source} has "
+                         f"n = {system.n}, active joints {list(system.active_joints)} at "
+                         f"{system.active_index.tolist()}")

@@ -18,7 +18,7 @@ from ..control.base import Controller
 from ..control.supervisor import Supervisor
 from ..exceptions import InputError, SimulationError
 from ..model.batch import BatchDynamics, check_batch_states
-from ..model.system import System, check_system
+from ..model.system import System, check_same_joints, check_system
 from .checks import check_controller, check_steps
 from .compiled import compiled_program
 
@@ -43,7 +43,8 @@ def control_batch(controller: Controller, t: float, Q: np.ndarray, V: np.ndarray
         Positions and velocities (N, n) (rad, rad/s), finite.
     dynamics
         The :class:`~underact.model.batch.BatchDynamics` of the controller's
-        system (or of one with the same n), which supplies M and h + phi.
+        system (or of another model with the same joints active), which
+        supplies M and h + phi.
     balancing
         A Supervisor's per-state mode (N,) (True: balancing), updated in
         place; None starts every state in swing-up.
@@ -57,13 +58,12 @@ def control_batch(controller: Controller, t: float, Q: np.ndarray, V: np.ndarray
     ------
     InputError
         ``Q``/``V`` are not finite (N, n) arrays for the controller's
-        system, or the controller has no batched law.
+        system, the dynamics' system has other joints or other active ones,
+        or the controller has no batched law.
     """
     _require_controller(controller)
     Q, V = dynamics.check_states(Q, V)
-    if controller.system.n != dynamics.system.n:
-        raise InputError(f"controller {type(controller).__name__} is for n = {controller.system.n} "
-                         f"joints, the batched dynamics for n = {dynamics.system.n}")
+    check_same_joints(controller.system, dynamics.system, f"controller {type(controller).__name__}")
     if balancing is None:
         balancing = np.zeros(len(Q), dtype=bool)
     return controller.batch_torques(t, Q, V, dynamics, balancing)

@@ -6,7 +6,7 @@ import numpy as np
 
 from .._checks import finite_number
 from ..exceptions import InputError
-from ..model.system import System
+from ..model.system import System, check_same_joints
 
 __all__ = ["check_steps", "check_controller"]
 
@@ -32,13 +32,11 @@ def check_steps(duration, dt, control_dt, substeps) -> tuple[float, int, int]:
 
 
 def check_controller(controller, system: System) -> None:
-    """A callable, and, when it carries a System, one of the plant's size (it
-    may be a different model of the same robot, as in robustness tests)."""
+    """A callable, and, when it carries a System, one with the plant's joints
+    and the same ones active (it may be a different model of the same robot,
+    as in robustness tests)."""
     if not callable(controller):
         raise InputError(f"controller must be callable as controller(t, q, v), got {controller!r}")
     model = getattr(controller, "system", None)
-    if isinstance(model, System) and (model.n, model.n_active) != (system.n, system.n_active):
-        raise InputError(
-            f"controller {type(controller).__name__} was built for {model.source} (n = {model.n}, "
-            f"m = {model.n_active}), but the plant {system.source} has n = {system.n}, m = {system.n_active}"
-        )
+    if isinstance(model, System):
+        check_same_joints(model, system, f"controller {type(controller).__name__}")
