@@ -4,6 +4,8 @@ within the limit, passive joints unactuated, and end upright at rest."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -100,6 +102,27 @@ def test_a_foreign_file_is_not_a_plan(tmp_path):
     np.savez(path, t=np.zeros(3))
     with pytest.raises(ua.InputError, match="not a plan written by SwingUpPlan.save"):
         ua.SwingUpPlan.load(path)
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda arrays, meta: arrays.update(t=arrays["t"] + 5.0), "times must run from 0 every step"),
+    (lambda arrays, meta: meta.update(step=0.0), "step must be a positive number"),
+    (lambda arrays, meta: meta.update(node_step=float("nan")), "node_step must be a positive number"),
+    (lambda arrays, meta: meta.update(joint_names="se"), "joint_names must be a list of joint names"),
+    (lambda arrays, meta: meta.update(active_joints=["wrist"]), "must be distinct and include its active joints"),
+    (lambda arrays, meta: meta.update(success="false"), "success must be true or false"),
+    (lambda arrays, meta: arrays.update(q=arrays["q"] + 0j), "q holds complex128 values"),
+])
+def test_a_file_that_does_not_describe_a_plan_is_refused(plan, tmp_path, edit, message):
+    """Each an edit of a saved plan that loaded before, then did nothing or
+    something else (a plan from t = 5 s tracked as if from 0)."""
+    with np.load(plan.save(tmp_path / "plan.npz")) as data:
+        arrays = {name: data[name] for name in ("t", "q", "v", "tau")}
+        meta = json.loads(str(data["meta"]))
+    edit(arrays, meta)
+    np.savez(tmp_path / "edited.npz", **arrays, meta=np.array(json.dumps(meta)))
+    with pytest.raises(ua.InputError, match=f"edited.npz: not a plan written by SwingUpPlan.save .*{message}"):
+        ua.SwingUpPlan.load(tmp_path / "edited.npz")
 
 
 def test_an_impossible_limit_is_refused_by_name(realaigym_acrobot):

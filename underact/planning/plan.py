@@ -52,6 +52,11 @@ class SwingUpPlan:
         Solver iterations.
     solve_time : float
         Wall time of the solver (s).
+
+    Raises
+    ------
+    InputError
+        Arrays or settings that do not describe one plan (:meth:`check`).
     """
 
     t: np.ndarray
@@ -68,6 +73,9 @@ class SwingUpPlan:
     costs: dict = field(default_factory=dict)
     iterations: int = 0
     solve_time: float = 0.0
+
+    def __post_init__(self) -> None:
+        self.check()
 
     @property
     def duration(self) -> float:
@@ -140,7 +148,8 @@ class SwingUpPlan:
         Raises
         ------
         InputError
-            A missing, oversized or foreign file.
+            A missing, oversized or foreign file, or one whose arrays or
+            metadata do not describe a plan (see :meth:`check`).
         """
         path = Path(path)
         if not path.is_file():
@@ -151,15 +160,15 @@ class SwingUpPlan:
                 if sum(info.file_size for info in archive.infolist()) > read_limit():
                     raise InputError(f"{path} unpacks past the limit on files underact reads")
             with np.load(path, allow_pickle=False) as data:
-                arrays = {name: np.asarray(data[name], dtype=float) for name in _ARRAYS}
+                arrays = {name: _real_array(data[name], name) for name in _ARRAYS}
                 meta = json.loads(str(data["meta"]))
-            plan = cls(**arrays, joint_names=tuple(meta["joint_names"]), active_joints=tuple(meta["active_joints"]),
-                       step=float(meta["step"]), node_step=float(meta["node_step"]), success=bool(meta["success"]),
-                       status=str(meta["status"]), cost=float(meta["cost"]), costs=dict(meta["costs"]),
-                       iterations=int(meta["iterations"]), solve_time=float(meta["solve_time"]))
-        except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile) as err:
+            plan = cls(**arrays, joint_names=_names(meta, "joint_names"), active_joints=_names(meta, "active_joints"),
+                       step=float(meta["step"]), node_step=float(meta["node_step"]),
+                       success=_flag(meta, "success"), status=str(meta["status"]), cost=float(meta["cost"]),
+                       costs=dict(meta["costs"]), iterations=int(meta["iterations"]),
+                       solve_time=float(meta["solve_time"]))
+        except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile) as err:  # InputError is a ValueError
             raise InputError(f"{path}: not a plan written by SwingUpPlan.save ({err})") from None
-        plan.check()
         return plan
 
     def mismatch(self, system) -> float:
@@ -203,5 +212,34 @@ class SwingUpPlan:
             value = getattr(self, name)
             if value.shape != shape or not np.all(np.isfinite(value)):
                 raise InputError(f"plan {name} has shape {value.shape}, expected {shape} of finite numbers")
-        if K < 2 or not np.allclose(np.diff(self.t), self.step, rtol=0, atol=1e-9):
-            raise InputError(f"plan times must run every step = {self.step:g} s")
+        for name in ("step", "node_step"):
+            if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise InputError(f"plan {name} must be a positive number of seconds, got {getattr(self, name)}")
+        if K < 2 or abs(self.t[0]) > 1e-9 or not np.allclose(np.diff(self.t), self.step, rtol=0, atol=1e-9):
+            raise InputError(f"plan times must run from 0 every step = {self.step:g} s "
+                             f"(they run from {self.t[0]:g} s)" if K else "plan has no samples")
+        if len(set(self.joint_names)) != n or not set(self.active_joints) <= set(self.joint_names):
+            raise InputError(f"plan joints {list(self.joint_names)} must be distinct and include its active joints "
+                             f"{list(self.active_joints)}")
+
+
+def _real_array(value: np.ndarray, name: str) -> np.ndarray:
+    """A saved array as floats; a complex, text or object array is not a plan's."""
+    if value.dtype.kind not in "fiu":
+        raise ValueError(f"{name} holds {value.dtype} values, not real numbers")
+    return np.asarray(value, dtype=float)
+
+
+def _names(meta: dict, key: str) -> tuple[str, ...]:
+    """A list of joint names from the plan's metadata."""
+    names = meta[key]
+    if not isinstance(names, list) or not all(isinstance(name, str) and name for name in names):
+        raise ValueError(f"{key} must be a list of joint names, got {names!r}")
+    return tuple(names)
+
+
+def _flag(meta: dict, key: str) -> bool:
+    """A true/false entry of the plan's metadata (JSON's, not a string's truth)."""
+    if not isinstance(meta[key], bool):
+        raise ValueError(f"{key} must be true or false, got {meta[key]!r}")
+    return meta[key]
