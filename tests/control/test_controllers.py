@@ -275,6 +275,9 @@ def _csv_lines(acrobot, tmp_path) -> list[str]:
     (lambda lines: [lines[0].replace("v:elbow", "w:elbow"), *lines[1:]], "is not that of Trajectory.save"),
     (lambda lines: lines[:3], "cut short .after 2 rows"),
     (lambda lines: [*lines[:3], lines[-1]], "says 4 rows, the file holds 2"),
+    (lambda lines: [lines[0], lines[1].replace(lines[1].split(",")[2], "nan", 1), *lines[2:]],
+     r"bad.csv: trajectory q is not finite at sample 0 \(t = 0 s\)"),
+    (lambda lines: [lines[0], lines[1], lines[1], *lines[3:]], r"bad.csv: trajectory times must increase, but t\[1\]"),
 ])
 def test_a_corrupt_trajectory_csv_is_refused_by_row(acrobot, tmp_path, corrupt, message):
     path = tmp_path / "bad.csv"
@@ -294,6 +297,21 @@ def test_trajectory_arrays_must_agree(tmp_path):
         ua.Trajectory([0.0], [[0.0, 0.0]], [[0.0, 0.0]], [[0.0] * 5], ["a"], ("s", "e"), ("elbow",))
     with pytest.raises(ua.InputError, match="non-empty 1-D array of times"):
         ua.Trajectory([[0.0, 1.0]], [[0.0], [0.0]], [[0.0], [0.0]], [0.0, 0.0], ["a", "a"])
+    with pytest.raises(ua.InputError, match=r"tau is not finite at sample 1 \(t = 1 s\) and at 1 more"):
+        ua.Trajectory([0.0, 1.0, 2.0], np.zeros((3, 2)), np.zeros((3, 2)), [0.0, np.inf, np.nan], ["a"] * 3)
+
+
+def test_scores_refuse_what_is_not_a_finite_trajectory_of_the_system(acrobot):
+    run = ua.simulate(acrobot, ua.LQR(acrobot), acrobot.upright_configuration(), np.zeros(2), duration=0.01)
+    run.v[4, 1] = np.nan  # edited after it was built: the scores would read NaN
+    for score in (ua.evaluate_swing_up, ua.realaigym_score):
+        with pytest.raises(ua.InputError, match=r"trajectory v is not finite at sample 4 \(t = 0.004 s\)"):
+            score(acrobot, run)
+        with pytest.raises(ua.InputError, match="expected a Trajectory of .*acrobot.urdf, got tuple"):
+            score(acrobot, (1, 2))
+    wide = ua.Trajectory(run.t, run.q, np.zeros_like(run.q), np.zeros((len(run), 3)), run.mode)
+    with pytest.raises(ua.InputError, match=r"torques \['tau0', 'tau1', 'tau2'\]\) does not fit .* m = 1"):
+        ua.evaluate_swing_up(acrobot, wide)
 
 
 def test_lqr_weights_must_be_positive(acrobot):

@@ -10,6 +10,7 @@ import pinocchio as pin
 from .._checks import nonnegative_number, positive_number
 from ..exceptions import InputError
 from ..model.system import System, check_system
+from .trajectory import Trajectory
 
 __all__ = ["SwingUpResult", "evaluate_swing_up", "BALANCE_HOLD", "RealAIGymScore", "realaigym_score",
            "REALAIGYM_NORMALIZERS"]
@@ -90,15 +91,12 @@ def evaluate_swing_up(system: System, trajectory, goal=None, hold: float = BALAN
     Raises
     ------
     InputError
-        A bad goal, hold or tolerance, or a trajectory with another number
-        of joints than ``system``.
+        A bad goal, hold or tolerance, or a trajectory with other numbers of
+        joints or torques than ``system`` (or non-finite samples).
     """
-    check_system(system)
+    _check_trajectory(system, trajectory, samples=1)
     goal = system.upright_configuration() if goal is None else system.check_state(goal)[0]
     hold, tolerance = nonnegative_number(hold, "hold"), positive_number(tolerance, "tolerance")
-    if trajectory.q.shape[1] != system.n:
-        raise InputError(f"the trajectory has {trajectory.q.shape[1]} joints {list(trajectory.joint_names)}, "
-                         f"{system.source} has {system.n}")
     window = trajectory.t >= trajectory.t[-1] - hold
     errors = np.abs(system.wrap(trajectory.q[window] - goal))
     final_error = float(np.max(errors))
@@ -106,6 +104,19 @@ def evaluate_swing_up(system: System, trajectory, goal=None, hold: float = BALAN
     success = bool(trajectory.duration >= hold and final_error < tolerance and not outside)
     return SwingUpResult(success, trajectory.first_time("balance"), final_error,
                          trajectory.peak_torque, float(np.mean(trajectory.saturated)), outside)
+
+
+def _check_trajectory(system: System, trajectory, samples: int) -> None:
+    """A :class:`Trajectory` of at least ``samples`` finite samples with the
+    system's numbers of joints and torques, else :class:`InputError`."""
+    check_system(system)
+    if not isinstance(trajectory, Trajectory):
+        raise InputError(f"expected a Trajectory of {system.source}, got {type(trajectory).__name__}")
+    if trajectory.q.shape[1] != system.n or trajectory.tau.shape[1] != system.n_active or len(trajectory) < samples:
+        raise InputError(f"the trajectory ({len(trajectory)} samples of joints {list(trajectory.joint_names)} and "
+                         f"torques {list(trajectory.active_joints)}) does not fit {system.source} (n = {system.n}, "
+                         f"m = {system.n_active}, at least {samples} samples)")
+    trajectory.check()  # its arrays may have been edited since it was built
 
 
 def _outside_limits(system: System, q: np.ndarray) -> tuple[str, ...]:
@@ -187,14 +198,13 @@ def realaigym_score(system: System, trajectory, frame: str = "tip", fraction: fl
     Raises
     ------
     InputError
-        The system has no such frame, or the trajectory does not fit it.
+        The system has no such frame, the fraction is not positive, or the
+        trajectory does not fit the system (or has non-finite samples).
     """
-    check_system(system)
-    if not system.model.existFrame(frame):
+    _check_trajectory(system, trajectory, samples=3)
+    if not isinstance(frame, str) or not system.model.existFrame(frame):
         raise InputError(f"{system.source} has no frame {frame!r} to measure the end-effector's height by")
-    if trajectory.q.shape[1] != system.n or len(trajectory) < 3:
-        raise InputError(f"the trajectory ({len(trajectory)} samples of {trajectory.q.shape[1]} joints) does not "
-                         f"fit {system.source} (n = {system.n}, at least 3 samples)")
+    fraction = positive_number(fraction, "fraction")
     t, q, v, u = trajectory.t[:-1], trajectory.q[:-1], trajectory.v[:-1], trajectory.tau[:-1]
     height = _heights(system, frame, q)
     up = height > fraction * _heights(system, frame, system.upright_configuration()[None])[0]

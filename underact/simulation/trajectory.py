@@ -25,7 +25,7 @@ class Trajectory:
     Attributes
     ----------
     t : numpy.ndarray
-        Sample times (N,) (s), non-empty.
+        Sample times (N,) (s), non-empty and increasing.
     q : numpy.ndarray
         Joint positions (N, n) (rad, or m), in model order.
     v : numpy.ndarray
@@ -47,8 +47,9 @@ class Trajectory:
     Raises
     ------
     InputError
-        Non-numeric or mis-shaped arrays (every one must have N rows), q and v
-        of different shapes, or names that do not match the columns.
+        Non-numeric, non-finite or mis-shaped arrays (every one must have N
+        rows), times that do not increase, q and v of different shapes, or
+        names that do not match the columns.
     """
 
     t: np.ndarray
@@ -86,8 +87,30 @@ class Trajectory:
                                  f"(one per sample of t){', each a vector' if name in ('q', 'v', 'tau') else ''}")
         if self.q.shape != self.v.shape:
             raise InputError(f"trajectory q {self.q.shape} and v {self.v.shape} differ in shape")
+        self.check()
         self.joint_names = self._names(self.joint_names, self.q.shape[1], "q", "joint_names")
         self.active_joints = self._names(self.active_joints, self.tau.shape[1], "tau", "active_joints")
+
+    def check(self) -> None:
+        """Refuse non-finite samples and times that do not increase (checked
+        at construction; again by whoever reads arrays that may have been
+        edited in place since).
+
+        Raises
+        ------
+        InputError
+            Naming the first bad sample and its time.
+        """
+        for name in ("t", "q", "v", "tau"):
+            bad = np.flatnonzero(~np.all(np.isfinite(getattr(self, name).reshape(len(self.t), -1)), axis=1))
+            if bad.size:
+                raise InputError(f"trajectory {name} is not finite at sample {bad[0]} (t = {self.t[bad[0]]:g} s)"
+                                 f"{f' and at {bad.size - 1} more' if bad.size > 1 else ''}")
+        steps = np.diff(self.t)
+        if np.any(steps <= 0):
+            i = int(np.argmax(steps <= 0))
+            raise InputError(f"trajectory times must increase, but t[{i + 1}] = {self.t[i + 1]:g} s follows "
+                             f"t[{i}] = {self.t[i]:g} s")
 
     @staticmethod
     def _names(names, columns: int, prefix: str, label: str) -> tuple[str, ...]:
@@ -230,9 +253,9 @@ class Trajectory:
         saturated = arrays["saturated"]
         if saturated.dtype != bool and not np.isin(saturated, (0, 1)).all():
             raise InputError(f"{path}: 'saturated' must hold booleans (or 0 and 1), got {saturated.dtype}")
-        return cls(arrays["t"], arrays["q"], arrays["v"], arrays["tau"], arrays["mode"],
-                   tuple(arrays["joint_names"].tolist()), tuple(arrays["active_joints"].tolist()),
-                   saturated.astype(bool))
+        return cls._of_file(path, arrays["t"], arrays["q"], arrays["v"], arrays["tau"], arrays["mode"],
+                            tuple(arrays["joint_names"].tolist()), tuple(arrays["active_joints"].tolist()),
+                            saturated.astype(bool))
 
     @classmethod
     def _read_csv(cls, path: Path) -> Trajectory:
@@ -267,8 +290,16 @@ class Trajectory:
                 raise InputError(f"{path}: row {k}: 'saturated' must be 0 or 1, got {row[-1]!r}")
         mode = [row[-2] for row in body]
         saturated = np.array([row[-1] == "1" for row in body], dtype=bool)
-        return cls(numbers[:, 0], numbers[:, 1:1 + n], numbers[:, 1 + n:1 + 2 * n],
-                   numbers[:, 1 + 2 * n:], mode, tuple(joints), tuple(active), saturated)
+        return cls._of_file(path, numbers[:, 0], numbers[:, 1:1 + n], numbers[:, 1 + n:1 + 2 * n],
+                            numbers[:, 1 + 2 * n:], mode, tuple(joints), tuple(active), saturated)
+
+    @classmethod
+    def _of_file(cls, path: Path, *fields) -> Trajectory:
+        """The trajectory of a file's arrays; what is wrong with them names the file."""
+        try:
+            return cls(*fields)
+        except InputError as err:
+            raise InputError(f"{path}: {err}") from None
 
 
 #: Suffixes :meth:`Trajectory.save` writes.

@@ -653,13 +653,7 @@ def _check_trajectory(system: System, trajectory: Trajectory) -> None:
             f"{system.source} has n = {system.n} (joints {list(system.joint_names)}): "
             f"expected shape ({len(t)}, {system.n})"
         )
-    finite = np.all(np.isfinite(q), axis=1) & np.isfinite(t)
-    if not np.all(finite):
-        raise InputError(f"trajectory is not finite at sample {np.argmin(finite)} (t = {t[np.argmin(finite)]:g} s)")
-    steps = np.diff(t)
-    if np.any(steps <= 0):
-        i = int(np.argmax(steps <= 0))
-        raise InputError(f"trajectory times must increase, but t[{i + 1}] = {t[i + 1]:g} s follows t[{i}] = {t[i]:g} s")
+    trajectory.check()  # its arrays may have been edited since it was built
 
 
 def _check_ghost(system: System, ghost) -> np.ndarray | None:
