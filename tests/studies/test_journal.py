@@ -58,12 +58,21 @@ def test_damaged_lines_are_skipped_and_reported_and_the_rest_resumes(tmp_path):
         assert journal.done == {"a": 1, "b": 2, "e": 5, "f": 6}
 
 
-@pytest.mark.parametrize("first", [b"not json\n", b'{"key": "x", "result": 1}\n', b"\xff\xfe\n"])
-def test_a_file_that_is_not_a_journal_is_refused_by_name(tmp_path, first):
+@pytest.mark.parametrize("first", [b"not json\n", b'{"key": "x", "result": 1}\n', b"\xff\xfe\n", b"no newline"])
+def test_a_file_that_is_not_a_journal_is_refused_by_name_and_left_as_it_was(tmp_path, first):
     path = tmp_path / "runs.jsonl"
     path.write_bytes(first)
     with pytest.raises(ua.InputError, match=f"{path} is not a journal"):
         Journal(path, HEADER)
+    assert path.read_bytes() == first
+
+
+def test_a_folder_or_a_path_through_a_file_is_not_a_journal(tmp_path):
+    with pytest.raises(ua.InputError, match=f"journal {tmp_path} is a folder"):
+        Journal(tmp_path, HEADER)
+    (tmp_path / "file").write_text("")
+    with pytest.raises(ua.InputError, match=f"cannot open the journal {tmp_path / 'file' / 'runs.jsonl'}: "):
+        Journal(tmp_path / "file" / "runs.jsonl", HEADER)
 
 
 def test_another_jobs_journal_is_refused_by_name(tmp_path):

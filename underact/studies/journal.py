@@ -43,8 +43,13 @@ class Journal:
         self.header = jsonable(dict(header))
         self.done: dict[str, object] = {}
         self._fd = -1
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND, 0o666)
+        if self.path.is_dir():
+            raise InputError(f"journal {self.path} is a folder; give the journal file's path")
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND, 0o666)
+        except OSError as err:
+            raise InputError(f"cannot open the journal {self.path}: {err.strerror or err}") from None
         try:
             self._lock()
             if os.fstat(self._fd).st_size > 0:
@@ -64,8 +69,6 @@ class Journal:
 
     def _read(self) -> None:
         lines = self.path.read_bytes().split(b"\n")
-        if lines[-1]:  # the last line was cut short: the next entry starts on a line of its own
-            os.write(self._fd, b"\n")
         try:
             header = json.loads(lines[0].decode("utf-8")).get("header")
         except (UnicodeDecodeError, ValueError, AttributeError):
@@ -75,6 +78,8 @@ class Journal:
                              "or choose another file")
         if header != self.header:
             raise InputError(f"{self.path} holds the results of another job; remove it or choose another file")
+        if lines[-1]:  # the last line was cut short: the next entry starts on a line of its own
+            os.write(self._fd, b"\n")
         damaged = []
         for number, line in enumerate(lines[1:], start=2):
             if not line:
