@@ -398,3 +398,11 @@ def test_urdfdom_errors_are_ours_naming_the_file(tmp_path, capfd):
     with pytest.raises(ua.ModelError, match="cyclic.urdf"):
         ua.load(broken)
     assert capfd.readouterr().err == ""
+
+
+@pytest.mark.parametrize("name", ["cartpole", "../acrobot", "../../../../etc/hostname", "", 3])
+def test_a_bundled_model_is_found_by_its_name_only(name):
+    """models.path takes a name of the bundle, never a path out of it."""
+    with pytest.raises(ua.ModelError, match=f"no bundled model {name!r}; bundled: acrobot, gymnast"):
+        ua.models.path(name)
+    assert ua.models.path("acrobot").parent == ua.models.path("gymnast").parent

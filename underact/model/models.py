@@ -57,10 +57,9 @@ def path(name: str) -> Path:
     ModelError
         No bundled model has that name; the message lists them.
     """
-    file = _folder() / f"{name}.urdf" if isinstance(name, str) else None
-    if file is None or not file.is_file():
+    if name not in names():  # a name, not a path: "../x" must not reach outside the bundle
         raise ModelError(f"no bundled model {name!r}; bundled: {', '.join(names())}")
-    return file
+    return _folder() / f"{name}.urdf"
 
 
 def resolve(name_or_path: str | os.PathLike) -> Path:
