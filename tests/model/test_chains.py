@@ -258,3 +258,14 @@ def test_invalid_chains_are_refused_with_the_reason(change, message):
     params = {**dict(masses=[1.0, 1.0, 1.0], lengths=[1.0, 1.0, 1.0], passive=[0]), **change}
     with pytest.raises(ua.InputError, match=message):
         models.planar_chain(**params)
+
+
+def test_names_with_xml_characters_are_names_not_markup():
+    """A quote, an ampersand or a bracket in a name stays in the name: the
+    second joint below would otherwise turn floating."""
+    system = models.planar_chain([1.0, 1.0], [1.0, 1.0], joint_names=["a<b", 'c" type="floating'], name='R&D "x"')
+    assert system.joint_names == ("a<b", 'c" type="floating')
+    assert [joint.kind for joint in system.joints] == ["continuous", "continuous"]
+    assert system.model.name == 'R&D "x"'
+    with pytest.raises(ua.InputError, match="a joint name must be a non-empty string, got 3"):
+        models.planar_chain([1.0, 1.0], [1.0, 1.0], joint_names=["a", 3])

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
+from xml.sax.saxutils import escape
 
 import numpy as np
 import pinocchio as pin
@@ -96,7 +97,7 @@ def planar_chain_urdf(
     names = _joint_names(joint_names, n)
     radius = 0.04 * float(np.max(lengths))
 
-    parts = [f'<?xml version="1.0"?>\n<robot name="{name}">\n  <link name="base"/>\n']
+    parts = [f'<?xml version="1.0"?>\n<robot name="{_xml_name(name, "robot name")}">\n  <link name="base"/>\n']
     for i in range(n):
         parent = "base" if i == 0 else f"link{i}"
         offset = 0.0 if i == 0 else lengths[i - 1]
@@ -371,7 +372,15 @@ def _joint_names(names, n: int) -> list[str]:
         raise InputError(f"joint_names has {len(names)} names but the chain has {n} joints")
     if len(set(names)) != n:
         raise InputError(f"joint_names must be distinct, got {names}")
-    return names
+    return [_xml_name(name, "joint name") for name in names]
+
+
+def _xml_name(name, label: str) -> str:
+    """A non-empty name, escaped for an XML attribute (so a quote or an
+    ampersand in it is part of the name, not of the document)."""
+    if not isinstance(name, str) or not name:
+        raise InputError(f"a {label} must be a non-empty string, got {name!r}")
+    return escape(name, {'"': "&quot;"})
 
 
 # -- URDF fragments --------------------------------------------------------
