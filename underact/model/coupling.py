@@ -149,6 +149,7 @@ def inertial_coupling(
         np.linalg.norm(pin.crba(system.model, system.data, system.to_pinocchio(q)), 2)
         for q in points[:: max(1, len(points) // 32)]
     )
+    free_angles = system.is_angle & np.array([bound == (None, None) for bound in system.search_bounds()])
     order = np.argsort(values)[:refine]
     best_q, best_value = points[order[0]], values[order[0]]
     for start in points[order]:
@@ -156,14 +157,14 @@ def inertial_coupling(
             lambda q: coupling_singular_value(system, q) ** 2,
             start,
             method="L-BFGS-B",
-            bounds=list(zip(lower, upper)),
+            bounds=system.search_bounds(),
             # sigma_min is flat (quadratic) at its minimum: the default
             # tolerances stop a few milliradians short of it
             options={"ftol": 1e-15, "gtol": 1e-12},
         )
         value = coupling_singular_value(system, res.x)
-        if value < best_value:
-            best_q, best_value = res.x, value
+        if value < best_value:  # an unbounded angle reported in [-pi, pi)
+            best_q, best_value = np.where(free_angles, (res.x + np.pi) % (2 * np.pi) - np.pi, res.x), value
     tolerance = rtol * scale
     holds = bool(best_value > tolerance)
     reason = "" if holds else (

@@ -757,13 +757,25 @@ class System:
         return self._hanging.copy()
 
     def _potential_extremum(self, sign: float) -> np.ndarray:
-        limits = [(None, None) if j.kind == "continuous" or not np.isfinite(j.lower) else (j.lower, j.upper)
-                  for j in self.joints]
         try:
-            return potential_extremum(self.model, self.data, self.coordinates, self.sampling_bounds(), limits,
-                                      self.is_angle, sign)
+            return potential_extremum(self.model, self.data, self.coordinates, self.sampling_bounds(),
+                                      self.search_bounds(), self.is_angle, sign)
         except ModelError as err:
             raise ModelError(f"{self.source}: {err}") from None
+
+    def search_bounds(self) -> list[tuple[float | None, float | None]]:
+        """Bounds of a local search over configurations (as
+        ``scipy.optimize.minimize`` takes them): the URDF limits, and no
+        bound for a continuous joint or one without finite limits, so a
+        minimum at an angle of +-pi is not on the edge of the search.
+
+        Returns
+        -------
+        list of (float or None, float or None)
+            (lower, upper) per coordinate (rad, or m).
+        """
+        return [(None, None) if j.kind == "continuous" or not np.isfinite(j.lower) else (j.lower, j.upper)
+                for j in self.joints]
 
     def sampling_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Ranges to sample each coordinate over: the URDF limits, or
