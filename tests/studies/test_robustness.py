@@ -235,6 +235,26 @@ def test_bad_input_is_refused_before_any_simulation(acrobot, no_simulation, call
         call(acrobot)
 
 
+@pytest.mark.parametrize("content, message", [
+    ('{"gains": [1, 2]}', '"gains" must be a JSON object of gains by name, got list'),
+    ('{"method": "collocated", "kp": 5}', r"\['method'\] are arguments of swing_up, not gains"),
+    ('{"torque_limit": 1, "goal": [0, 0]}', r"\['goal', 'torque_limit'\] are arguments of swing_up"),
+])
+def test_a_gains_file_holds_gains_only(tmp_path, content, message):
+    path = tmp_path / "gains.json"
+    path.write_text(content)
+    with pytest.raises(InputError, match=f"{path}: {message}"):
+        load_gains(path, "collocated")
+
+
+def test_gains_tuned_on_another_robot_are_warned_about(acrobot, pendubot, tmp_path):
+    path = tmp_path / "gains.json"
+    path.write_text(json.dumps({"system": "acrobot", "method": "collocated", "gains": {"kp": 5.0}}))
+    assert load_gains(path, "collocated", acrobot) == {"kp": 5.0}
+    with pytest.warns(ua.UnderactWarning, match="holds gains tuned on 'acrobot', not 'pendubot'"):
+        assert load_gains(path, "collocated", pendubot) == {"kp": 5.0}
+
+
 def test_a_run_outside_the_position_limits_fails_the_criterion(tmp_path):
     """Two runs that stay at the goal but for one sample early on (between
     the criterion's sample period, so only a check of every sample sees

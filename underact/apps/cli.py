@@ -203,8 +203,9 @@ def run_swingup(args) -> int:
         from ..viz.playback import check_visuals
 
         check_visuals(system)  # a missing mesh is said now, not after the run
+    gains = _gains(args, system)  # before the seconds of planning
     extra = _optimized_arguments(args, system)
-    controller = swing_up(system, method=args.method, torque_limit=args.torque_limit, **extra, **_gains(args))
+    controller = swing_up(system, method=args.method, torque_limit=args.torque_limit, **extra, **gains)
     if args.save_plan:
         print(f"plan:            {extra['plan'].save(args.save_plan)}")
     q0 = system.hanging_configuration() + args.offset
@@ -367,10 +368,10 @@ def _add_executor_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster, e.g. tcp://host:8786")
 
 
-def _gains(args) -> dict:
+def _gains(args, system) -> dict:
     from ..studies.tuning import load_gains
 
-    return load_gains(args.gains, args.method) if args.gains else {}
+    return load_gains(args.gains, args.method, system) if args.gains else {}
 
 
 def run_robustness(args) -> int:
@@ -384,7 +385,7 @@ def run_robustness(args) -> int:
     out = Path(args.out or f"robustness-{safe_name(system.model.name)}")
     output_path(out / "robustness.json", (".json",), creates_folders=True)
     with executor_from(args.workers, args.scheduler, preload=(runs.__name__,)) as executor:
-        result = battery(system, method=args.method, torque_limit=args.torque_limit, gains=_gains(args),
+        result = battery(system, method=args.method, torque_limit=args.torque_limit, gains=_gains(args, system),
                          effects=args.effects, repeats=args.repeats, duration=args.duration,
                          executor=executor, out=out / "runs.jsonl")
     print(result.table())
@@ -402,7 +403,7 @@ def run_tune(args) -> int:
     output_path(args.out, (".json",), creates_folders=True)
     system = _load(args)
     with executor_from(args.workers, args.scheduler, preload=(runs.__name__,)) as executor:
-        result = tune(system, method=args.method, torque_limit=args.torque_limit, gains=_gains(args),
+        result = tune(system, method=args.method, torque_limit=args.torque_limit, gains=_gains(args, system),
                       budget=args.budget, duration=args.duration, executor=executor,
                       out=f"{args.out}.jsonl")
     print(result.table())

@@ -11,7 +11,9 @@ replays the finished ones from it and goes on.
 
 from __future__ import annotations
 
+import inspect
 import json
+import warnings
 from collections.abc import Mapping, Sequence
 from concurrent.futures import Executor
 from dataclasses import asdict, dataclass, fields, replace
@@ -20,7 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from .._files import check_size, write_json
-from ..exceptions import InputError
+from ..control.swing_up import swing_up
+from ..exceptions import InputError, UnderactWarning
 from ..model.scales import natural_frequency, torque_scale
 from ..model.system import System
 from . import runs
@@ -203,7 +206,7 @@ class TuneResult:
         return write_json(path, jsonable(asdict(self)))
 
 
-def load_gains(path: str | Path, method: str | None = None) -> dict:
+def load_gains(path: str | Path, method: str | None = None, system: System | None = None) -> dict:
     """The gains saved by :meth:`TuneResult.save` (or any JSON object of
     gains, or one with a ``"gains"`` entry), for ``swing_up(system, **gains)``.
 
@@ -214,6 +217,9 @@ def load_gains(path: str | Path, method: str | None = None) -> dict:
     method
         The method the gains are for; a file that names another method is
         refused (default None: no check).
+    system
+        The system they are for; a file tuned on a model of another name
+        is warned about (default None: no check).
 
     Returns
     -------
@@ -223,7 +229,9 @@ def load_gains(path: str | Path, method: str | None = None) -> dict:
     Raises
     ------
     InputError
-        Unreadable file, or gains tuned for another ``method``.
+        Unreadable file, gains that are not a JSON object, an argument of
+        :func:`~underact.swing_up` given as a gain (``method``, ``goal``,
+        ...), or gains tuned for another ``method``.
     """
     path = Path(path)
     try:
@@ -235,7 +243,22 @@ def load_gains(path: str | Path, method: str | None = None) -> dict:
         raise InputError(f"{path} holds no JSON object of gains")
     if method is not None and data.get("method", method) != method:
         raise InputError(f"{path} holds gains for the {data['method']} method, not {method}")
-    return dict(data.get("gains", data))
+    tuned_on = data.get("system") if "gains" in data else None
+    if system is not None and tuned_on is not None and tuned_on != system.model.name:
+        warnings.warn(f"{path} holds gains tuned on {tuned_on!r}, not {system.model.name!r} ({system.source})",
+                      UnderactWarning, stacklevel=2)
+    gains = data.get("gains", data)
+    if not isinstance(gains, dict):
+        raise InputError(f'{path}: "gains" must be a JSON object of gains by name, got {type(gains).__name__}')
+    arguments = sorted(set(gains) & set(_SWING_UP_ARGUMENTS))
+    if arguments:
+        raise InputError(f"{path}: {arguments} are arguments of swing_up, not gains; give them as such")
+    return dict(gains)
+
+
+#: swing_up's own parameters, which a file of gains must not set.
+_SWING_UP_ARGUMENTS = tuple(name for name, parameter in inspect.signature(swing_up).parameters.items()
+                            if parameter.kind is not parameter.VAR_KEYWORD)
 
 
 def tune(
