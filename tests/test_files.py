@@ -155,6 +155,10 @@ def test_complex_and_non_boolean_values_are_refused(tmp_path):
              saturated=np.array([0, 2, 1]), joint_names=np.array(["a", "b"]), active_joints=np.array(["b"]))
     with pytest.raises(ua.InputError, match="'saturated' must hold booleans"):
         ua.Trajectory.load(path)
+    np.savez(path, t=t, q=np.zeros((3, 2)), v=np.zeros((3, 2)), tau=np.zeros((3, 1)), mode=np.array(["a"] * 3),
+             saturated=np.zeros(3, bool), joint_names=np.array(5), active_joints=np.array(["b"]))
+    with pytest.raises(ua.InputError, match=r"odd.npz: 'joint_names' must be a list of names, got int64 of shape \(\)"):
+        ua.Trajectory.load(path)
 
 
 def test_a_controller_cannot_move_the_plant_by_editing_its_arguments(acrobot):

@@ -250,6 +250,10 @@ class Trajectory:
                 arrays = {key: data[key] for key in _NPZ_KEYS}
         except (OSError, ValueError, KeyError, zipfile.BadZipFile) as err:
             raise InputError(f"{path}: not a trajectory file written by Trajectory.save ({err})") from None
+        for key in ("joint_names", "active_joints"):
+            if arrays[key].ndim != 1 or arrays[key].dtype.kind != "U":
+                raise InputError(f"{path}: {key!r} must be a list of names, got {arrays[key].dtype} of shape "
+                                 f"{arrays[key].shape}")
         saturated = arrays["saturated"]
         if saturated.dtype != bool and not np.isin(saturated, (0, 1)).all():
             raise InputError(f"{path}: 'saturated' must hold booleans (or 0 and 1), got {saturated.dtype}")
