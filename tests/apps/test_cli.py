@@ -23,6 +23,9 @@ def test_help_and_version():
     assert done.returncode == 0 and "swingup" in done.stdout and "info" in done.stdout
     assert underact("--version").stdout.startswith("underact ")
     assert underact("swingup", "--help").returncode == 0
+    as_module = subprocess.run([sys.executable, "-m", "underact", "--help"], capture_output=True, text=True,
+                               timeout=600)
+    assert as_module.returncode == 0 and as_module.stdout == done.stdout  # python -m underact is the command
 
 
 def test_usage_error_exits_2():
