@@ -119,6 +119,16 @@ def test_an_output_of_an_unknown_kind_is_refused_before_the_run(tmp_path):
     assert "swing-up time" not in done.stdout
 
 
+@pytest.mark.parametrize("outputs, said", [
+    (["--csv", "run.npz", "--save-plan", "./run.npz"], "--csv and --save-plan both name {tmp}/run.npz"),
+    (["--csv", ""], "--csv: give a file name, not an empty path"),
+])
+def test_outputs_that_would_lose_a_file_or_write_none_are_refused_before_the_run(tmp_path, outputs, said):
+    done = underact("swingup", "acrobot", "--duration", "100", "--method", "optimized", *outputs, cwd=tmp_path)
+    assert done.returncode == 1 and said.format(tmp=tmp_path) in done.stderr
+    assert "swing-up time" not in done.stdout and not list(tmp_path.iterdir())
+
+
 def test_output_path_accepts_folders_a_writer_creates(tmp_path):
     from underact._files import output_path as writable_path
 

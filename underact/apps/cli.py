@@ -15,6 +15,7 @@ import sys
 import time
 import warnings
 from collections.abc import Sequence
+from importlib import import_module
 from importlib.metadata import version
 from pathlib import Path
 
@@ -176,8 +177,6 @@ def _optimized_arguments(args, system) -> dict:
         return {}
     if args.plan and args.planning:
         raise InputError("--planning says how to plan now; --plan gives a plan made already")
-    if args.save_plan:
-        output_path(args.save_plan, (".npz",))
     from ..planning import SwingUpPlan, plan_swing_up
 
     plan = (SwingUpPlan.load(args.plan) if args.plan else
@@ -253,23 +252,28 @@ def run_swingup(args) -> int:
     return 0
 
 
+#: Each output option and the suffixes its writer takes (or where they are defined).
+_OUTPUTS = (("csv", "simulation.trajectory.SUFFIXES"), ("plot", "viz.plots.FIGURE_SUFFIXES"),
+            ("html", "viz.playback.PAGE_SUFFIXES"), ("json", (".json",)), ("save_plan", (".npz",)))
+
+
 def _check_outputs(args) -> None:
-    """Each output a command will write, checked by the function its writer uses."""
-    if getattr(args, "csv", None):
-        from ..simulation.trajectory import SUFFIXES
-
-        output_path(args.csv, SUFFIXES)
-    if getattr(args, "plot", None):
-        from ..viz.plots import FIGURE_SUFFIXES
-
-        output_path(args.plot, FIGURE_SUFFIXES)
-    if getattr(args, "html", None):
-        from ..viz.playback import PAGE_SUFFIXES
-
-        output_path(args.html, PAGE_SUFFIXES)
-    if getattr(args, "json", None):
-        output_path(args.json, (".json",))
-    if getattr(args, "figures", None):  # a folder the runs fill, made if missing
+    """Each output a command will write, checked by the function its writer
+    uses (an empty path included), and no two of them on one file."""
+    files = {}
+    for option, suffixes in _OUTPUTS:
+        if getattr(args, option, None) is not None:
+            if not getattr(args, option):
+                raise InputError(f"--{option.replace('_', '-')}: give a file name, not an empty path")
+            if isinstance(suffixes, str):  # the writer's module, imported only when its output is asked for
+                module, _, name = suffixes.rpartition(".")
+                suffixes = getattr(import_module(f"underact.{module}"), name)
+            path = output_path(getattr(args, option), suffixes).resolve()
+            if path in files:
+                raise InputError(f"--{files[path]} and --{option.replace('_', '-')} both name {path}; "
+                                 "give each output its own file")
+            files[path] = option.replace("_", "-")
+    if getattr(args, "figures", None) is not None:  # a folder the runs fill, made if missing
         output_path(Path(args.figures) / "figure.png", (".png",), creates_folders=True)
 
 
