@@ -106,7 +106,7 @@ def test_batched_input_errors(acrobot):
         with pytest.raises(ua.InputError, match=r"\(N, 2\).*Q \(4, 1\)"):
             control_batch(controller, 0.0, np.zeros((4, 1)), np.zeros((4, 1)), batch)
     gymnast = ua.load(URDF / "gymnast.urdf")
-    with pytest.raises(ua.InputError, match="n = 3 joints, the batched dynamics for n = 2"):
+    with pytest.raises(ua.InputError, match=r"LQR was built for .*gymnast.urdf \(n = 3, .*acrobot.urdf has n = 2"):
         control_batch(ua.LQR(gymnast), 0.0, np.zeros((4, 2)), np.zeros((4, 2)), batch)
     with pytest.raises(ua.InputError, match="built for .*gymnast.urdf.*n = 3"):
         simulate_batch(acrobot, ua.LQR(gymnast), np.zeros((4, 2)), np.zeros((4, 2)), duration=0.01)
