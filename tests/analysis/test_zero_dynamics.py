@@ -4,6 +4,7 @@ and its claims about Figures 5, 6 and 8; the `underact paper` reproduction."""
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -285,3 +286,19 @@ def test_zero_dynamics_arguments_are_checked(acrobot, call, message):
     """A NaN or infinite end time used to hang the solver."""
     with pytest.raises(InputError, match=message):
         call(ua.CollocatedZeroDynamics(acrobot, ua.ConstantReference([0.0])))
+
+
+def test_paper_command_refuses_before_writing_anything(tmp_path, capsys):
+    """A Pendubot's non-collocated figures cannot be made, nor figures of an
+    unknown format: refused before the first figure, so a folder of an
+    earlier run is not left half replaced."""
+    from underact.apps.paper import reproduce
+
+    out = tmp_path / "figures"
+    assert main(["paper", "--out", str(out), "--quick", "--urdf", "pendubot"]) == 1
+    said = capsys.readouterr().err
+    assert re.search(r"pendubot.urdf: the paper's Section 3 is about the Acrobot, .* passive \['elbow'\]", said)
+    assert not out.exists()
+    with pytest.raises(ua.InputError, match="use .png, .svg or .pdf"):
+        reproduce(out, quick=True, fmt="jpg")
+    assert not list(out.iterdir())

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._files import write_json
+from .._files import output_path, write_json
 from ..analysis import (
     CollocatedZeroDynamics,
     NonCollocatedZeroDynamics,
@@ -25,13 +25,14 @@ from ..analysis import (
     phase_portrait,
 )
 from ..control import LQR, ArctanReference, CollocatedPFL, ConstantReference, NonCollocatedPFL, Supervisor, swing_up
+from ..control.swing_up import passive_at_base
 from ..exceptions import InputError
 from ..model import models
 from ..model.system import System, load
 from ..simulation.metrics import evaluate_swing_up
 from ..simulation.simulate import simulate
 from ..simulation.trajectory import Trajectory
-from ..viz.plots import plot_time_history, save_figure
+from ..viz.plots import FIGURE_SUFFIXES, plot_time_history, save_figure
 from ..viz.zero_dynamics import (
     plot_phase_portrait,
     plot_reference,
@@ -155,19 +156,22 @@ def reproduce(out_dir: str | Path, quick: bool = False, settings: PaperSettings 
     Raises
     ------
     InputError
-        The folder cannot be created, the model is not a two-link robot
-        with one passive joint, or a bad ``fmt``.
+        The model is not an Acrobot (two links, the passive joint at the
+        base), the folder cannot be created, or a bad ``fmt`` (each before
+        anything is written).
     """
+    settings = settings or (PaperSettings.quick() if quick else PaperSettings())
+    system = load(models.resolve(urdf) if urdf else models.path("acrobot"), gravity=GRAVITY)
+    if (system.n, system.n_passive) != (2, 1) or not passive_at_base(system):
+        raise InputError(f"{system.source}: the paper's Section 3 is about the Acrobot, a two-link robot whose "
+                         f"passive joint is at the base; this system has n = {system.n}, passive "
+                         f"{list(system.passive_joints)}")
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise InputError(f"cannot create the output folder {out}: {err.strerror or err}") from None
-    settings = settings or (PaperSettings.quick() if quick else PaperSettings())
-    system = load(models.resolve(urdf) if urdf else models.path("acrobot"), gravity=GRAVITY)
-    if (system.n, system.n_passive) != (2, 1):
-        raise InputError(f"{system.source}: the paper's Section 3 is about a two-link robot with one "
-                         f"passive joint; this system has n = {system.n}, l = {system.n_passive}")
+    output_path(out / f"summary.{fmt}", FIGURE_SUFFIXES)  # a bad format now, not after the figures
     summary = {
         "system": repr(system),
         "settings": asdict(settings),
@@ -176,8 +180,9 @@ def reproduce(out_dir: str | Path, quick: bool = False, settings: PaperSettings 
                          "(see underact.paper.PaperSettings)",
         "figures": {},
     }
-    for name, make in FIGURES.items():
-        fig, info = make(system, settings)
+    # every figure made before any is written, so a failure leaves the folder's old set whole
+    made = {name: make(system, settings) for name, make in FIGURES.items()}
+    for name, (fig, info) in made.items():
         info["file"] = save_figure(fig, out / f"{name}.{fmt}").name
         summary["figures"][name] = info
     write_json(out / "summary.json", summary, indent=2)
