@@ -507,6 +507,12 @@ def test_cli_swingup_says_a_mesh_warning_once(tmp_path):
                      "--method", "noncollocated", "--duration", "0.1", "--html", str(page)])
     assert code == 3 and page.exists()  # 3: too short to balance, written all the same
     assert [str(w.message).count("outside the URDF's folder") for w in said if w.category is ua.MeshWarning] == [1]
+    # and from the shell, as the command's errors are said: one line each, no Python source quoted
+    done = subprocess.run([sys.executable, "-m", "underact", "swingup", str(tmp_path / "robot" / "moved.urdf"),
+                           "--passive", "joint1", "--method", "noncollocated", "--duration", "0.1", "--html",
+                           str(page)], capture_output=True, text=True, timeout=600)
+    lines = [line for line in done.stderr.splitlines() if "outside the URDF's folder" in line]
+    assert len(lines) == 1 and lines[0].startswith("underact: warning: ") and "cli.py" not in done.stderr
 
 
 def test_cli_play_html_writes_the_file_and_exits(acrobot, tmp_path, capsys):

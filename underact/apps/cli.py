@@ -24,7 +24,7 @@ import numpy as np
 from .._checks import positive_number
 from .._files import output_path, safe_name
 from ..control.swing_up import FALLBACKS, TRACKERS
-from ..exceptions import InputError, MeshWarning, UnderactError
+from ..exceptions import InputError, MeshWarning, UnderactError, UnderactWarning
 from ..planning.jit import METHODS as PLANNING_METHODS
 
 __all__ = ["main", "build_parser"]
@@ -443,6 +443,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = build_parser()
     args = parser.parse_args(argv)
+    shown_as, warnings.formatwarning = warnings.formatwarning, _warning_line
     try:
         return args.run(args)
     except UnderactError as err:
@@ -454,6 +455,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("underact: interrupted", file=sys.stderr)
         return 130
+    finally:
+        warnings.formatwarning = shown_as
+
+
+def _warning_line(message, category, filename, lineno, line=None) -> str:
+    """A warning as the command's errors are said: one line on stderr, without
+    the source line Python would quote (another library's names its kind)."""
+    kind = "" if issubclass(category, UnderactWarning) else f"{category.__name__}: "
+    return f"underact: warning: {kind}{message}\n"
 
 
 if __name__ == "__main__":
