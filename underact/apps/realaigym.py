@@ -78,6 +78,8 @@ class Entry:
         Seconds to build the controller (planning included).
     note : str
         Why a method refused, else "".
+    duration : float
+        The run's simulated seconds (the protocol's 10, or a quick run's 2).
     """
 
     robot: str
@@ -93,6 +95,7 @@ class Entry:
     handover_step: float
     build_time: float
     note: str = ""
+    duration: float = DURATION
 
 
 def run_leaderboard(robots=("acrobot", "pendubot"), methods=None, duration: float = DURATION,
@@ -129,7 +132,7 @@ def _run(system: System, robot: str, label: str, duration: float, figures) -> En
     except UnderactError as err:
         nan = float("nan")
         return Entry(robot, label, nan, False, nan, nan, nan, nan, nan, nan, nan, time.perf_counter() - start,
-                     note=refusal(err))
+                     note=refusal(err), duration=duration)
     build_time = time.perf_counter() - start
     trajectory = simulate(system, controller, np.zeros(system.n), np.zeros(system.n), duration=duration, dt=DT)
     score = realaigym_score(system, trajectory)
@@ -143,7 +146,7 @@ def _run(system: System, robot: str, label: str, duration: float, figures) -> En
                     folder / name)
     return Entry(robot, label, score.score, score.success, score.swing_up_time, score.energy, score.torque_cost,
                  score.smoothness, score.velocity_cost, float(np.max(np.abs(trajectory.tau))),
-                 _handover_step(trajectory), build_time)
+                 _handover_step(trajectory), build_time, duration=duration)
 
 
 def _handover_step(trajectory) -> float:
@@ -180,7 +183,8 @@ def format_leaderboard(entries: list[Entry]) -> str:
                              e.torque_cost, e.smoothness, e.velocity_cost, f"{e.peak_torque:.2f}",
                              "" if np.isnan(e.handover_step) else f"{e.handover_step:.3f}"))
         width = _label_width(row[1] for row in rows)
-        lines.append(f"RealAIGym {robot} (v2, 6 N m, 10 s, RK4 at 2 ms)")
+        seconds = "/".join(f"{d:g}" for d in sorted({e.duration for e in entries if e.robot == robot}))
+        lines.append(f"RealAIGym {robot} (v2, 6 N m, {seconds} s, RK4 at 2 ms)")
         lines.append(f"  {'entry':<{width}}{'score':>7}{'t up':>7}{'E [J]':>8}{'tau cost':>9}{'smooth':>8}{'vel':>9}"
                      f"{'peak':>7}{'step':>7}")
         for score, name, *terms, peak, step in sorted(rows, key=lambda row: -row[0]):
