@@ -103,6 +103,12 @@ def test_a_figures_folder_that_is_a_file_is_refused_before_the_runs(tmp_path):
     assert f"cannot write {blocker / 'figure.png'}: {blocker} is a file, not a folder" in done.stderr
 
 
+def test_realaigym_refuses_scale_out_options_without_robustness(tmp_path):
+    done = underact("realaigym", "--quick", "--robot", "acrobot", "--workers", "2", "--journal", tmp_path / "j.jsonl")
+    assert done.returncode == 1 and "--workers, --journal: only with --robustness" in done.stderr
+    assert not (tmp_path / "j.jsonl").exists()
+
+
 def test_a_swing_up_shorter_than_the_balance_it_must_hold_says_so(tmp_path):
     """A short run (an animation, say) still runs and writes its files, but
     it is not called a failed swing-up: it is too short to count."""

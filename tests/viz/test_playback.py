@@ -522,6 +522,11 @@ def test_cli_play_html_writes_the_file_and_exits(acrobot, tmp_path, capsys):
     assert str(page) in capsys.readouterr().out
     clip = animation_clips(page_commands(page))["/meshcat/underact/robot/elbow"]
     assert len(track(clip, "position")["keys"]) == 31
+    assert main(["play", str(saved), str(ACROBOT), "--gravity", "9.8", "--html", str(page), "--loop"]) == 0
+    (animation,) = [c for c in page_commands(page) if c["type"] == "set_animation"]
+    assert animation["options"]["repetitions"] == float("inf")  # --loop reaches the page
+    assert main(["play", str(saved), str(ACROBOT), "--html", str(page), "--speed", "2"]) == 1
+    assert "--speed: only for live playback" in capsys.readouterr().err
 
 
 def test_cli_play_reports_a_trajectory_of_another_robot(tmp_path, capsys):

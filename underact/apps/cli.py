@@ -288,6 +288,10 @@ def run_realaigym(args) -> int:
     if unknown:
         raise InputError(f"unknown entries {sorted(unknown)}; known: {', '.join(known)}")
     robots = ("acrobot", "pendubot") if args.robot == "both" else (args.robot,)
+    scale_out = [flag for flag, value in (("--workers", args.workers), ("--scheduler", args.scheduler),
+                                          ("--journal", args.journal)) if value is not None]
+    if scale_out and not args.robustness:
+        raise InputError(f"{', '.join(scale_out)}: only with --robustness")
     if args.robustness:
         return _realaigym_robustness(args, robots)
     entries = run_leaderboard(robots, args.methods, duration=2.0 if args.quick else 10.0, figures=args.figures)
@@ -335,10 +339,12 @@ def run_play(args) -> int:
 
     _check_outputs(args)
     positive_number(args.speed, "--speed")  # before the banner below
+    if args.html and args.speed != 1.0:
+        raise InputError("--speed: only for live playback (an HTML page plays in real time)")
     system = _load(args)
     trajectory = Trajectory.load(args.trajectory)
     if args.html:
-        print(f"animation:       {export_html(system, trajectory, args.html)}")
+        print(f"animation:       {export_html(system, trajectory, args.html, loop=args.loop)}")
         return 0
     print("underact: open the meshcat URL below in a browser (on a remote machine, forward its port, "
           "e.g. ssh -L 7000:127.0.0.1:7000 HOST); playback starts when it connects", file=sys.stderr)
