@@ -142,6 +142,26 @@ def test_holding_torque_above_the_limit_is_refused(acrobot):
         ua.swing_up(acrobot, torque_limit=0.5 * holding, goal=goal)
 
 
+@pytest.mark.parametrize("gains, message", [
+    (dict(threshold="x"), "threshold must be a positive number, got 'x'"),
+    (dict(threshold=-1.0), "threshold must be positive"),
+    (dict(method="energy", reach=float("nan")), "reach must be finite"),
+    (dict(reach=1.0), r"unknown swing-up gains \['reach'\]"),
+])
+def test_bad_supervisor_gains_are_refused_by_name(acrobot, gains, message):
+    with pytest.raises(ua.InputError, match=message):
+        ua.swing_up(acrobot, **gains)
+
+
+def test_the_energy_methods_reach_sets_its_hand_over_threshold(acrobot):
+    """The threshold is c = reach^2 / max_i (S^-1)_ii, so it scales as reach^2."""
+    from underact.control.swing_up import ENERGY_GAINS
+
+    default = ua.swing_up(acrobot, method="energy").threshold
+    half = ua.swing_up(acrobot, method="energy", reach=0.5).threshold
+    assert half == pytest.approx(default * (0.5 / ENERGY_GAINS["passive-base"]["reach"]) ** 2, rel=1e-12)
+
+
 def test_noncollocated_recipe_refuses_a_passive_joint_above_the_base(pendubot):
     with pytest.raises(ua.InputError, match="passive joint at the base.*'elbow'.*collocated"):
         ua.swing_up(pendubot, method="noncollocated")

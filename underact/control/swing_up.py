@@ -296,7 +296,9 @@ def swing_up(
         swing = _energy(system, balance.goal, limit, gains)
     reach = {"energy": _energy_defaults(system)["reach"],
              "collocated": _collocated_defaults(system)["reach"]}.get(method, REACH)
-    threshold = gains.get("threshold", _default_threshold(balance, reach))
+    if "reach" in gains:  # a gain of the energy method only (the others refuse it above)
+        reach = positive_number(gains["reach"], "reach")
+    threshold = _threshold(gains, balance, reach)
     exit_threshold = gains.get("exit_threshold", EXIT_RATIO * threshold)
     return Supervisor(swing, balance, threshold=threshold, exit_threshold=exit_threshold, handover=handover,
                       decay=gains.get("decay", HANDOVER_DECAY / w0))
@@ -322,7 +324,7 @@ def _optimized(system: System, goal, limit, plan, tracking: str, gains: dict) ->
     follower = law(system, PlanReference(system, plan, output), kp=gains.get("kp", bandwidth**2),
                    kd=gains.get("kd", 2 * COLLOCATED_DAMPING * bandwidth), outer_loop="tracking",
                    torque_limit=limit)
-    threshold = gains.get("threshold", _default_threshold(tracker.balance, REACH))
+    threshold = _threshold(gains, tracker.balance, REACH)
     return Supervisor(follower, tracker.balance, threshold=threshold,
                       exit_threshold=gains.get("exit_threshold", EXIT_RATIO * threshold), earliest=plan.duration)
 
@@ -350,7 +352,7 @@ def _balance_R(system: System, gains: dict) -> np.ndarray:
 
 def _recovering(tracker: TVLQR, fallback: Controller, gains: dict) -> Recovery:
     """The tracker, given up for ``fallback`` once its plan is lost."""
-    threshold = gains.get("threshold", _default_threshold(tracker.balance, REACH))
+    threshold = _threshold(gains, tracker.balance, REACH)
     return Recovery(tracker, fallback, gains.get("exit_threshold", RECOVERY_RATIO * threshold))
 
 
@@ -459,6 +461,13 @@ def _require_passive_base(system: System) -> None:
             f"(Acrobot-like); {list(system.passive_joints)} is not, and from hanging rest its set "
             "point is already met, so the law would stall. Use method='collocated'."
         )
+
+
+def _threshold(gains: dict, balance: LQR, reach: float) -> float:
+    """The given ``threshold`` gain (checked: the exit threshold is a multiple
+    of it), else :func:`_default_threshold`."""
+    return positive_number(gains["threshold"], "threshold") if "threshold" in gains else \
+        _default_threshold(balance, reach)
 
 
 def _default_threshold(balance: LQR, reach: float) -> float:
