@@ -254,6 +254,10 @@ def test_trajectory_round_trip(acrobot, tmp_path, suffix):
     back = ua.Trajectory.load(traj.save(tmp_path / f"run{suffix}"))
     for name in ("t", "q", "v", "tau"):
         np.testing.assert_array_equal(getattr(back, name), getattr(traj, name))
+    if suffix == ".csv":  # an editor's blank lines after the end line are not rows
+        with (tmp_path / "run.csv").open("a") as csv_file:
+            csv_file.write("\n\n")
+        np.testing.assert_array_equal(ua.Trajectory.load(tmp_path / "run.csv").q, traj.q)
     assert back.mode.tolist() == traj.mode.tolist()
     assert back.joint_names == ("shoulder", "elbow") and back.active_joints == ("elbow",)
     with pytest.raises(ua.InputError, match="use .csv or .npz"):

@@ -314,7 +314,10 @@ _END = "# end: "
 
 
 def _complete_body(path: Path, rows: list[list[str]]) -> list[list[str]]:
-    """The data rows of a trajectory CSV, after checking its end line."""
+    """The data rows of a trajectory CSV, after checking its end line
+    (blank lines after it, as an editor may add, are not rows)."""
+    while len(rows) > 1 and not rows[-1]:
+        rows = rows[:-1]
     last = rows[-1] if len(rows) > 1 else []
     if len(last) != 1 or not last[0].startswith(_END):
         raise InputError(f"{path}: the file ends without its '{_END}N rows' line: it was cut short "
