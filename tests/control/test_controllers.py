@@ -60,6 +60,16 @@ def test_reference_of_wrong_size_is_refused(acrobot):
         ua.CollocatedPFL(acrobot, ua.ConstantReference([0.0, 0.0]))
 
 
+@pytest.mark.parametrize("q, message", [([1j, 0.0], "real numbers, got complex"),
+                                        (["a", "b"], "arrays of numbers: could not convert string")])
+def test_public_calls_on_states_refuse_what_is_not_real_numbers(acrobot, q, message):
+    for call in (ua.LQR(acrobot).cost_to_go, lambda q, v: ua.ArctanReference(acrobot, alpha=1.0)(0.0, q, v)):
+        with pytest.raises(ua.InputError, match=message):
+            call(q, [0.0, 0.0])
+    with pytest.raises(ua.InputError, match=r"states must be \(\.\.\., 2\) arrays, got shape \(3,\)"):
+        acrobot.outside_position_limits(np.zeros(3))
+
+
 def test_parts_built_for_another_robot_are_refused(acrobot, pendubot):
     """The Acrobot and the Pendubot have as many joints and actuators, but
     the Pendubot's shoulder is its active joint: a reference, a controller

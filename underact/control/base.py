@@ -413,7 +413,12 @@ def checked_states(system: System, q, v) -> tuple[np.ndarray, np.ndarray]:
     whose kernels index without bounds checks (controllers pass checked
     states to :meth:`Reference.evaluate`). Entries may be NaN: the
     zero-dynamics analysis passes NaN where a reference must not read."""
-    q, v = np.atleast_1d(np.asarray(q, dtype=float)), np.atleast_1d(np.asarray(v, dtype=float))
+    if np.iscomplexobj(q) or np.iscomplexobj(v):  # numpy would keep the real part, with a warning only
+        raise InputError("states must be real numbers, got complex values")
+    try:
+        q, v = np.atleast_1d(np.asarray(q, dtype=float)), np.atleast_1d(np.asarray(v, dtype=float))
+    except (TypeError, ValueError) as err:
+        raise InputError(f"states must be arrays of numbers: {err}") from None
     if q.ndim > 2 or q.shape[-1] != system.n or v.shape != q.shape:
         raise InputError(f"states must be ({system.n},) or (N, {system.n}) arrays of the same "
                          f"shape, got q {q.shape} and v {v.shape}")

@@ -815,7 +815,15 @@ class System:
             Bool, the shape of ``q``: True where a coordinate is below its
             lower or above its upper limit by more than rounding (1e-9
             relative); a sample on a limit is within it.
+
+        Raises
+        ------
+        InputError
+            ``q`` is not of n coordinates.
         """
+        q = np.asarray(q, dtype=float)
+        if q.ndim == 0 or q.shape[-1] != self.n:
+            raise InputError(f"{self.source}: states must be (..., {self.n}) arrays, got shape {q.shape}")
         lower = np.array([joint.lower for joint in self.joints])
         upper = np.array([joint.upper for joint in self.joints])
         slack = 1e-9 * (1.0 + np.maximum(np.abs(lower), np.abs(upper)))
