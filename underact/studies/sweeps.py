@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._checks import positive_integer
 from .._files import write_json
 from ..exceptions import InputError
 from ..model.scales import natural_frequency
@@ -159,16 +160,19 @@ def basin(
         raise InputError(f"the two axes must differ, got {x!r} twice")
     if center is None:
         center = np.r_[system.hanging_configuration(), np.zeros(system.n)]
-    center = np.asarray(center, dtype=float)
-    if center.shape != (2 * system.n,):
-        raise InputError(f"center must be a state (q, v) of length {2 * system.n}, got shape {center.shape}")
+    try:
+        center = np.asarray(center, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"center must be a state (q, v) of {2 * system.n} numbers, got {center!r}") from None
+    if center.shape != (2 * system.n,) or not np.all(np.isfinite(center)):
+        raise InputError(f"center must be a state (q, v) of {2 * system.n} finite numbers, got {center!r}")
     xs = center[ix] + np.linspace(*_span(system, ix, x_range), nx)
     ys = center[iy] + np.linspace(*_span(system, iy, y_range), ny)
     states = np.tile(center, (ny, nx, 1))
     states[:, :, ix] = xs[None, :]
     states[:, :, iy] = ys[:, None]
     states = states.reshape(-1, 2 * system.n)
-    size = chunk or int(np.clip(np.ceil(len(states) / (2 * (os.cpu_count() or 1))), 1, 64))
+    size = positive_integer(chunk, "chunk") if chunk is not None else int(np.clip(np.ceil(len(states) / (2 * (os.cpu_count() or 1))), 1, 64))
     system_spec, n = SystemSpec.of(system), system.n
     items = [WorkItem(key=f"chunk{k}", system=system_spec, controller=spec, Q0=block[:, :n], V0=block[:, n:],
                   duration=duration, dt=dt, criterion=criterion, perturbation=perturbation, seed=(k,))
@@ -242,6 +246,9 @@ def gain_sweep(
     for name in names:
         if name not in defaults:
             raise InputError(f"{name!r} is not a gain of the {method} recipe (it has {sorted(defaults)})")
+    if x == y:
+        raise InputError(f"the two axes must differ, got {x!r} twice")
+    resolution = positive_integer(resolution, "resolution")
     fx = _factors(x_factors, resolution, x)
     fy = np.ones(1) if y is None else _factors(y_factors, resolution, y)
     starts = check_starts(system, starts)
@@ -270,14 +277,17 @@ def _map(title, x_label, y_label, xs, ys, cells, **log) -> SweepMap:
 
 
 def _resolution(resolution) -> tuple[int, int]:
-    nx, ny = (resolution, resolution) if np.isscalar(resolution) else resolution
-    if int(nx) != nx or int(ny) != ny or nx < 1 or ny < 1:
-        raise InputError(f"resolution must be positive integers, got {resolution!r}")
-    return int(nx), int(ny)
+    """(nx, ny) from one count or two, each a positive integer."""
+    counts = (resolution, resolution) if np.isscalar(resolution) else tuple(np.ravel(resolution).tolist())
+    if len(counts) != 2:
+        raise InputError(f"resolution must be one positive integer or two, got {resolution!r}")
+    return positive_integer(counts[0], "resolution"), positive_integer(counts[1], "resolution")
 
 
 def _coordinate(system: System, name: str) -> int:
     """Index into the state (q, v) of ``q<i>``, ``v<i>``, ``q:<joint>`` or ``v:<joint>``."""
+    if not isinstance(name, str):
+        raise InputError(f"a state coordinate is named by a string such as 'q0' or 'v:elbow', got {name!r}")
     kind, rest = name[:1], name[1:].removeprefix(":")
     if kind in ("q", "v"):
         offset = 0 if kind == "q" else system.n
@@ -291,9 +301,12 @@ def _coordinate(system: System, name: str) -> int:
 
 def _span(system: System, index: int, span) -> tuple[float, float]:
     if span is not None:
-        low, high = map(float, span)
-        if not low < high:
-            raise InputError(f"a range must go from low to high, got {span!r}")
+        try:
+            low, high = map(float, span)
+        except (TypeError, ValueError):
+            raise InputError(f"a range is two numbers (low, high), got {span!r}") from None
+        if not (np.isfinite(low) and np.isfinite(high) and low < high):
+            raise InputError(f"a range must go from low to high, both finite, got {span!r}")
         return low, high
     if index >= system.n:
         reach = 2.0 * natural_frequency(system)
