@@ -172,7 +172,8 @@ def basin(
     states[:, :, ix] = xs[None, :]
     states[:, :, iy] = ys[:, None]
     states = states.reshape(-1, 2 * system.n)
-    size = positive_integer(chunk, "chunk") if chunk is not None else int(np.clip(np.ceil(len(states) / (2 * (os.cpu_count() or 1))), 1, 64))
+    even = int(np.clip(np.ceil(len(states) / (2 * (os.cpu_count() or 1))), 1, 64))  # two work items per core
+    size = positive_integer(chunk, "chunk") if chunk is not None else even
     system_spec, n = SystemSpec.of(system), system.n
     items = [WorkItem(key=f"chunk{k}", system=system_spec, controller=spec, Q0=block[:, :n], V0=block[:, n:],
                   duration=duration, dt=dt, criterion=criterion, perturbation=perturbation, seed=(k,))
