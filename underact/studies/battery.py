@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._checks import positive_integer
 from .._files import write_json
 from ..exceptions import InputError
 from ..model.joints import link_name
@@ -209,6 +210,8 @@ def battery(
     spec = controller_spec(system, method, torque_limit, gains)
     criterion = criterion or Criterion()
     plan = _plan(system, effects, ranges, repeats)
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"seed must be a non-negative integer (numpy's SeedSequence), got {seed!r}")
     system_spec = SystemSpec.of(system)
     q0, v0 = system.check_state(system.hanging_configuration() if q0 is None else q0,
                                 np.zeros(system.n) if v0 is None else v0)
@@ -233,11 +236,12 @@ def battery(
 def _plan(system: System, effects, ranges, repeats: int) -> list[tuple[Perturbation, int, int]]:
     """(perturbation, size index, repeat) of every perturbed run, validated."""
     names = list(EFFECTS) if effects is None else list(effects)
+    if not names:
+        raise InputError(f"effects must name at least one effect of {list(EFFECTS)}")
     ranges = dict(ranges or {})
     for name in [*names, *ranges]:
         find_effect(name)
-    if int(repeats) != repeats or repeats < 1:
-        raise InputError(f"repeats must be a positive integer, got {repeats}")
+    repeats = positive_integer(repeats, "repeats")
     plan = []
     links = range(1, system.model.njoints)
     for name in names:

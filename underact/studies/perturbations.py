@@ -66,7 +66,11 @@ class Effect:
 
     def check_sizes(self, sizes: Sequence[float]) -> tuple[float, ...]:
         """The sizes as floats; raises :class:`InputError` for a wrong sign."""
-        arr = np.atleast_1d(np.asarray(sizes, dtype=float))
+        try:
+            arr = np.atleast_1d(np.asarray(sizes, dtype=float))
+        except (TypeError, ValueError):
+            raise InputError(f"sizes of effect {self.name!r} must be a non-empty list of numbers, "
+                             f"got {sizes!r}") from None
         if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)):
             raise InputError(f"sizes of effect {self.name!r} must be a non-empty list of numbers, got {sizes!r}")
         if self.zero == 1.0 and np.any(arr <= 0):
