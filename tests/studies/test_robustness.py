@@ -245,6 +245,9 @@ def no_simulation(monkeypatch):
     (lambda s: tune(s, parameters=["bogus"]), "cannot tune"),
     (lambda s: tune(s, objective={"speed": 1.0}), "unknown objective weights"),
     (lambda s: Criterion(fraction=1.5), "fraction"),
+    (lambda s: Criterion(fraction="0.5"), "criterion fraction must be a positive number, got '0.5'"),
+    (lambda s: Criterion(hold=float("inf")), "criterion hold must be a positive number"),
+    (lambda s: Criterion(kind="box", velocity_tolerance=0.0), "criterion velocity_tolerance must be a positive"),
 ])
 def test_bad_input_is_refused_before_any_simulation(acrobot, no_simulation, call, message):
     with pytest.raises(InputError, match=message):

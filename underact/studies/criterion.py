@@ -71,13 +71,16 @@ class Criterion:
     def __post_init__(self) -> None:
         if self.kind not in ("height", "box"):
             raise InputError(f"criterion kind must be 'height' or 'box', got {self.kind!r}")
-        if not 0 < self.fraction <= 1:
+        names = ["fraction", "hold", "tolerance", "sample_period"]
+        if self.velocity_tolerance is not None:
+            names.append("velocity_tolerance")
+        for name in names:
+            value = getattr(self, name)
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)) \
+                    or not (np.isfinite(value) and value > 0):
+                raise InputError(f"criterion {name} must be a positive number, got {value!r}")
+        if not self.fraction <= 1:
             raise InputError(f"criterion fraction must be in (0, 1], got {self.fraction}")
-        for name in ("hold", "tolerance", "sample_period"):
-            if not getattr(self, name) > 0:
-                raise InputError(f"criterion {name} must be positive, got {getattr(self, name)}")
-        if self.velocity_tolerance is not None and not self.velocity_tolerance > 0:
-            raise InputError(f"criterion velocity_tolerance must be positive, got {self.velocity_tolerance}")
 
     def margin(self, system: System, goal: np.ndarray, Q: np.ndarray, V: np.ndarray) -> np.ndarray:
         """How far inside the success region each state is (>= 0 inside), shape Q.shape[:-1].
