@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._checks import positive_integer, positive_number
 from .._files import check_size, write_json
 from ..control.swing_up import swing_up
 from ..exceptions import InputError, UnderactWarning
@@ -84,8 +85,9 @@ class Objective:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if not (np.isfinite(value) and value >= 0):
-                raise InputError(f"objective weight {f.name} must be finite and >= 0, got {value}")
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)) \
+                    or not (np.isfinite(value) and value >= 0):
+                raise InputError(f"objective weight {f.name} must be a finite number >= 0, got {value!r}")
 
     def cost(self, system: System, results: Sequence[Mapping]) -> float:
         """Mean cost of the result dicts of :func:`~underact.studies.runs.run`.
@@ -345,10 +347,9 @@ def _check_search(names: list[str], defaults: Mapping, method: str, budget: int,
     if unknown or not names:
         raise InputError(f"cannot tune {sorted(unknown) or 'nothing'}: the {method} recipe has "
                          f"gains {sorted(defaults)}")
-    if int(budget) != budget or budget < len(names) + 1:
+    if positive_integer(budget, "budget") < len(names) + 1:
         raise InputError(f"budget must be an integer >= {len(names) + 1} (the first simplex), got {budget}")
-    if not step > 0:
-        raise InputError(f"step must be positive, got {step}")
+    positive_number(step, "step")
     return names
 
 
@@ -395,6 +396,8 @@ class _Search:
 def _objective(objective) -> Objective:
     if objective is None or isinstance(objective, Objective):
         return objective or Objective()
+    if not isinstance(objective, Mapping):
+        raise InputError(f"objective must be an Objective or a mapping of its weights by name, got {objective!r}")
     unknown = set(objective) - {f.name for f in fields(Objective)}
     if unknown:
         raise InputError(f"unknown objective weights {sorted(unknown)}; known: "
