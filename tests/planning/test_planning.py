@@ -125,6 +125,13 @@ def test_a_file_that_does_not_describe_a_plan_is_refused(plan, tmp_path, edit, m
         ua.SwingUpPlan.load(tmp_path / "edited.npz")
 
 
+@pytest.mark.parametrize("argument, message", [(dict(weights="x"), "weights must be a PlanWeights, got 'x'"),
+                                               (dict(dynamics="x"), "dynamics must be the SymbolicDynamics")])
+def test_planning_arguments_of_the_wrong_kind_are_refused_by_name(realaigym_acrobot, argument, message):
+    with pytest.raises(ua.InputError, match=message):
+        ua.plan_swing_up(realaigym_acrobot, **argument)
+
+
 def test_an_impossible_limit_is_refused_by_name(realaigym_acrobot):
     with pytest.raises(ua.TorqueLimitError, match="no swing-up in 0.3 s within"):
         ua.plan_swing_up(realaigym_acrobot, torque_limit=0.2, duration=0.3)

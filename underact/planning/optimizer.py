@@ -142,6 +142,10 @@ def plan_swing_up(system: System, torque_limit=None, duration: float | None = No
     check_system(system)
     limit = _limit(system, torque_limit)
     weights = PlanWeights() if weights is None else weights
+    if not isinstance(weights, PlanWeights):
+        raise InputError(f"weights must be a PlanWeights, got {weights!r}")
+    if dynamics is not None and not isinstance(dynamics, SymbolicDynamics):
+        raise InputError(f"dynamics must be the SymbolicDynamics of symbolic_dynamics(system), got {dynamics!r}")
     dt, node_dt = positive_number(dt, "dt"), positive_number(node_dt, "node_dt")
     substeps = int(round(node_dt / dt))
     if substeps < 1 or abs(substeps * dt - node_dt) > 1e-9 * node_dt:
