@@ -261,6 +261,19 @@ def test_the_estimator_and_the_compensator_compose_in_a_closed_loop(acrobot):
     assert run.mode[-1] == "balance"
 
 
+def test_a_model_predicting_wrapper_runs_only_at_its_own_step(acrobot):
+    """Called every 1 ms, an estimator stepping its model by 2 ms would
+    predict twice as far as the plant moves."""
+    estimator = ua.StateEstimator(Constant(0.0), acrobot, 2e-3, velocity_noise=0.05)
+    for controller in (estimator, MeasurementDelay(estimator, 4e-3)):
+        with pytest.raises(ua.InputError, match=f"controller {type(controller).__name__} predicts with a model "
+                                                "stepped every 0.002 s .* called every 0.001 s: give control_dt"):
+            ua.simulate(acrobot, controller, np.zeros(2), np.zeros(2), duration=0.01, dt=1e-3)
+        assert ua.simulate(acrobot, controller, np.zeros(2), np.zeros(2), duration=0.01, dt=1e-3, control_dt=2e-3)
+    with pytest.raises(ua.InputError, match="the controller wrapped must be callable"):
+        ua.StateEstimator(None, acrobot, 2e-3, velocity_noise=0.05)
+
+
 def test_the_robustness_benchmark_quick_mode_writes_every_category(tmp_path):
     out = tmp_path / "robustness.json"
     done = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "realaigym.py"), "--robustness", "--quick",

@@ -35,7 +35,13 @@ def _delay_steps(delay: float, dt: float) -> int:
 
 class _ModelPrediction(ControllerWrapper):
     """A wrapper that keeps the torques its controller commanded and can run
-    the model forward with them."""
+    the model forward with them, one control step ``dt`` at a time (so it
+    must be called every ``dt``: :attr:`control_period`)."""
+
+    @property
+    def control_period(self) -> float:
+        """The period (s) the wrapper must be called at: its model's step."""
+        return self.dt
 
     def __init__(self, inner, system: System, dt: float, kept: int) -> None:
         super().__init__(inner)

@@ -3,6 +3,8 @@ an actuator between it and the plant, a signal effect of a study."""
 
 from __future__ import annotations
 
+from ..exceptions import InputError
+
 __all__ = ["ControllerWrapper"]
 
 
@@ -19,7 +21,14 @@ class ControllerWrapper:
     """
 
     def __init__(self, inner) -> None:
+        if not callable(inner):
+            raise InputError(f"the controller wrapped must be callable as controller(t, q, v), got {inner!r}")
         self.inner = inner
+
+    @property
+    def control_period(self) -> float | None:
+        """The period (s) the inner controller must be called at, if it has one."""
+        return getattr(self.inner, "control_period", None)
 
     @property
     def mode(self) -> str:
