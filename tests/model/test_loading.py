@@ -406,3 +406,16 @@ def test_a_bundled_model_is_found_by_its_name_only(name):
     with pytest.raises(ua.ModelError, match=f"no bundled model {name!r}; bundled: acrobot, gymnast"):
         ua.models.path(name)
     assert ua.models.path("acrobot").parent == ua.models.path("gymnast").parent
+
+
+def test_without_gravity_no_configuration_is_upright(tmp_path, capsys):
+    """Every configuration is an equilibrium at g = 0: the search would
+    return wherever it started, so it refuses, and `info` says so."""
+    from underact.apps.cli import main
+
+    weightless = ua.load(URDF / "acrobot.urdf", gravity=0.0)
+    for find in (weightless.upright_configuration, weightless.hanging_configuration):
+        with pytest.raises(ua.ModelError, match="without gravity no configuration is upright or hanging"):
+            find()
+    assert main(["info", str(URDF / "acrobot.urdf"), "--gravity", "0"]) == 0
+    assert "upright configuration: none (" in capsys.readouterr().out

@@ -738,6 +738,11 @@ class System:
         -------
         numpy.ndarray
             q (n,) (rad, or m for a prismatic joint), a copy.
+
+        Raises
+        ------
+        ModelError
+            Gravity is zero, so no configuration is singled out.
         """
         if self._upright is None:
             self._upright = self._potential_extremum(sign=-1.0)
@@ -757,6 +762,9 @@ class System:
         return self._hanging.copy()
 
     def _potential_extremum(self, sign: float) -> np.ndarray:
+        if not np.any(self.model.gravity.linear):
+            raise ModelError(f"{self.source}: without gravity no configuration is upright or hanging (every one "
+                             "is an equilibrium); give the goal and the start yourself, or load it with gravity")
         try:
             return potential_extremum(self.model, self.data, self.coordinates, self.sampling_bounds(),
                                       self.search_bounds(), self.is_angle, sign)
