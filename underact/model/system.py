@@ -251,7 +251,9 @@ class System:
         Raises
         ------
         InputError
-            ``q`` is not n finite real numbers.
+            ``q``, when it is not already a float array of n entries, is not
+            n finite real numbers (such an array is used as it is, NaN
+            included: this runs inside the solvers' loops).
         """
         if not (isinstance(q, np.ndarray) and q.dtype == float and q.shape == (self.n,)):
             q = self.check_state(q)[0]
