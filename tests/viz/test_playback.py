@@ -590,6 +590,19 @@ def test_a_mesh_playback_cannot_draw_is_refused_before_anything_runs(tmp_path):
     assert not (tmp_path / "x.html").exists()
 
 
+def test_a_mesh_file_that_cannot_be_read_is_refused_before_the_run(tmp_path):
+    robot = tmp_path / "robot"
+    robot.mkdir()
+    (robot / "bad.stl").write_text("solid x\n" + "not a facet\n" * 50)
+    path = robot / "bad.urdf"
+    path.write_text(DOUBLE_PENDULUM.read_text().replace("package://example-robot-data/robots/"
+                                                        "double_pendulum_description/meshes/link2.stl", "bad.stl"))
+    pendulum = ua.load(path, passive=["joint1"])
+    with pytest.raises(ua.ModelError, match=re.escape(f"{path}: cannot load the visual geometry: mesh "
+                                                      f"{robot / 'bad.stl'} cannot be read: ")):
+        check_visuals(pendulum)
+
+
 def test_example_robot_data_meshes_need_no_package_dir(tmp_path):
     pendulum = ua.load(DOUBLE_PENDULUM, passive=["joint1"])  # no package_dirs
     page = export_html(pendulum, two_modes(pendulum), tmp_path / "dp.html")

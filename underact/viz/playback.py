@@ -421,7 +421,8 @@ def check_visuals(system: System) -> MeshReport | None:
     Raises
     ------
     ModelError
-        A found mesh is not an STL, OBJ or COLLADA file, naming it and its link.
+        A found mesh is not an STL, OBJ or COLLADA file, naming it and its
+        link, or one the mesh loader cannot read.
     """
     if check_system(system).urdf_path is None:
         return None
@@ -436,6 +437,7 @@ def check_visuals(system: System) -> MeshReport | None:
     for mesh in report.outside:
         warnings.warn(f"{system.urdf_path}: mesh {mesh} lies outside the URDF's folder and the package folders; "
                       "an exported page carries its whole file", MeshWarning, stacklevel=3)
+    build_visual_model(system.model, report.text, system.package_dirs, system.urdf_path)  # an unreadable mesh fails now
     return report
 
 
