@@ -103,6 +103,14 @@ def test_a_figures_folder_that_is_a_file_is_refused_before_the_runs(tmp_path):
     assert f"cannot write {blocker / 'figure.png'}: {blocker} is a file, not a folder" in done.stderr
 
 
+def test_robustness_checks_every_file_it_will_write_before_the_runs(tmp_path):
+    (tmp_path / "out" / "robustness.png").mkdir(parents=True)  # a folder where the figure goes
+    done = underact("robustness", "acrobot", "--out", tmp_path / "out", "--effects", "mass", "--repeats", "1",
+                    "--duration", "5")
+    assert done.returncode == 1 and "robustness.png: it is a folder" in done.stderr
+    assert not (tmp_path / "out" / "robustness.json").exists()
+
+
 def test_realaigym_refuses_scale_out_options_without_robustness(tmp_path):
     done = underact("realaigym", "--quick", "--robot", "acrobot", "--workers", "2", "--journal", tmp_path / "j.jsonl")
     assert done.returncode == 1 and "--workers, --journal: only with --robustness" in done.stderr

@@ -396,7 +396,8 @@ def run_robustness(args) -> int:
     system = _load(args)
     # the robot's name comes from the file: it names one folder here, never a path
     out = Path(args.out or f"robustness-{safe_name(system.model.name)}")
-    output_path(out / "robustness.json", (".json",), creates_folders=True)
+    for name in ("robustness.json", "robustness.png", "runs.jsonl"):  # each, before the runs
+        output_path(out / name, (Path(name).suffix,), creates_folders=True)
     with executor_from(args.workers, args.scheduler, preload=(runs.__name__,)) as executor:
         result = battery(system, method=args.method, torque_limit=args.torque_limit, gains=_gains(args, system),
                          effects=args.effects, repeats=args.repeats, duration=args.duration,
