@@ -110,6 +110,9 @@ def test_batched_input_errors(acrobot):
         control_batch(ua.LQR(gymnast), 0.0, np.zeros((4, 2)), np.zeros((4, 2)), batch)
     with pytest.raises(ua.InputError, match="built for .*gymnast.urdf.*n = 3"):
         simulate_batch(acrobot, ua.LQR(gymnast), np.zeros((4, 2)), np.zeros((4, 2)), duration=0.01)
+    for balancing in (np.zeros(3, dtype=bool), [False] * 4):  # one mode per state, updated in place
+        with pytest.raises(ua.InputError, match=r"balancing must be a bool array of one mode per state \(4,\)"):
+            control_batch(ua.swing_up(acrobot), 0.0, np.zeros((4, 2)), np.zeros((4, 2)), batch, balancing)
     # the step arguments are checked as simulate checks them
     for kwargs, message in ((dict(duration=0.0105), "whole number"),
                             (dict(duration="long"), "duration must be a number"),

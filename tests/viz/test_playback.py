@@ -657,6 +657,8 @@ def test_plot_arguments_are_checked(acrobot, tmp_path):
     run = swing(acrobot, [1.0, 0.0], duration=0.1)
     with pytest.raises(ua.InputError, match="plot_time_history needs a Trajectory"):
         plot_time_history("run.csv", acrobot)
+    with pytest.raises(ua.InputError, match="system must be an underact System"):
+        plot_time_history(run, "acrobot.urdf")
     with pytest.raises(ua.InputError, match="save_figure needs a matplotlib Figure"):
         save_figure("figure", tmp_path / "a.png")
     with pytest.raises(ua.InputError, match="dpi must be positive"):

@@ -66,6 +66,9 @@ def control_batch(controller: Controller, t: float, Q: np.ndarray, V: np.ndarray
     check_same_joints(controller.system, dynamics.system, f"controller {type(controller).__name__}")
     if balancing is None:
         balancing = np.zeros(len(Q), dtype=bool)
+    elif not (isinstance(balancing, np.ndarray) and balancing.dtype == bool and balancing.shape == (len(Q),)):
+        raise InputError(f"balancing must be a bool array of one mode per state ({len(Q)},), updated in place; "
+                         f"got {balancing!r:.80}")
     return controller.batch_torques(t, Q, V, dynamics, balancing)
 
 

@@ -16,6 +16,7 @@ from matplotlib.figure import Figure  # noqa: E402
 from .._checks import positive_number  # noqa: E402
 from .._files import atomic_write, output_path  # noqa: E402
 from ..exceptions import InputError  # noqa: E402
+from ..model.system import check_system  # noqa: E402
 from ..simulation.trajectory import Trajectory  # noqa: E402
 
 __all__ = ["plot_time_history", "save_figure", "new_axes", "FIGURE_SUFFIXES"]
@@ -51,10 +52,13 @@ def plot_time_history(trajectory: Trajectory, system=None, title: str | None = N
     Raises
     ------
     InputError
-        ``trajectory`` is not a Trajectory.
+        ``trajectory`` is not a Trajectory, or ``system`` is neither None
+        nor a System.
     """
     if not isinstance(trajectory, Trajectory):
         raise InputError(f"plot_time_history needs a Trajectory, got {trajectory!r}")
+    if system is not None:
+        check_system(system)
     fig, axes = plt.subplots(3, 1, figsize=(8, 7.5), sharex=True, constrained_layout=True)
     t = trajectory.t
     passive = set(system.passive_joints) if system is not None else set()
