@@ -2,4 +2,5 @@
 
 from .apps.cli import main
 
-raise SystemExit(main())
+if __name__ == "__main__":  # importing the module (as the wheel's check does) runs nothing
+    raise SystemExit(main())
