@@ -419,3 +419,8 @@ def test_without_gravity_no_configuration_is_upright(tmp_path, capsys):
             find()
     assert main(["info", str(URDF / "acrobot.urdf"), "--gravity", "0"]) == 0
     assert "upright configuration: none (" in capsys.readouterr().out
+    # the natural scales, which LQR and planning take, fall back to 1 m and 1 m/s^2 as before
+    from underact.model.scales import characteristic_length, torque_scale
+
+    assert characteristic_length(weightless) == 1.0
+    assert torque_scale(weightless) == pytest.approx(sum(inertia.mass for inertia in weightless.model.inertias))

@@ -17,7 +17,10 @@ __all__ = ["characteristic_length", "natural_frequency", "torque_scale"]
 
 def characteristic_length(system: System) -> float:
     """Height of the centre of mass above the base at the upright
-    configuration minus at the hanging one, halved (m): the COM radius."""
+    configuration minus at the hanging one, halved (m): the COM radius
+    (1 when gravity is zero, which singles out neither)."""
+    if system.gravity <= 0:
+        return 1.0
     up = system.upright_configuration()
     down = system.hanging_configuration()
     model, data = system.model, system.data
