@@ -208,7 +208,8 @@ def build_visual_model(model: pin.Model, text: str, package_dirs: Sequence[str |
         except (RuntimeError, ValueError) as err:
             failure = err
     detail = " ".join(captured.text.split()) or " ".join(str(failure).split())
-    unreadable = re.search(r"Could not load resource (\S+) (.*?)(?: Hint:.*)?$", detail)
+    unreadable = re.search(r"Could not load resource (.+?\.(?:stl|obj|dae)) (.*?)(?: Hint:.*)?$", detail,
+                           re.IGNORECASE)
     if unreadable:  # coal's message, with its C++ source location
         detail = f"mesh {unreadable.group(1)} cannot be read: {unreadable.group(2)}"
     raise ModelError(f"{source}: cannot load the visual geometry: {detail}")

@@ -424,6 +424,13 @@ def check_visuals(system: System) -> MeshReport | None:
         A found mesh is not an STL, OBJ or COLLADA file, naming it and its
         link, or one the mesh loader cannot read.
     """
+    checked = _checked_visuals(system)
+    return None if checked is None else checked[0]
+
+
+def _checked_visuals(system: System) -> tuple[MeshReport, pin.GeometryModel] | None:
+    """:func:`check_visuals`, and the visual geometry it loaded (once: a
+    robot's meshes can be large)."""
     if check_system(system).urdf_path is None:
         return None
     report = resolve_meshes(read_urdf(system.urdf_path), system.package_dirs)
@@ -433,21 +440,20 @@ def check_visuals(system: System) -> MeshReport | None:
                              f"{_DRAWN}")
     for link, mesh in report.missing:
         warnings.warn(f"{system.urdf_path}: mesh {mesh} of link {link!r} not found (package:// paths are looked "
-                      f"up in {system.package_dirs}); the link is drawn as a rod", MeshWarning, stacklevel=3)
+                      f"up in {system.package_dirs}); the link is drawn as a rod", MeshWarning, stacklevel=4)
     for mesh in report.outside:
         warnings.warn(f"{system.urdf_path}: mesh {mesh} lies outside the URDF's folder and the package folders; "
-                      "an exported page carries its whole file", MeshWarning, stacklevel=3)
-    build_visual_model(system.model, report.text, system.package_dirs, system.urdf_path)  # an unreadable mesh fails now
-    return report
+                      "an exported page carries its whole file", MeshWarning, stacklevel=4)
+    return report, build_visual_model(system.model, report.text, system.package_dirs, system.urdf_path)
 
 
 def _visual_bodies(system: System) -> tuple[list[_Body], set[int]]:
     """The URDF's visuals (none for a model built in code or without any),
     and the joints whose links lost theirs to a missing mesh."""
-    report = check_visuals(system)
-    if report is None:
+    checked = _checked_visuals(system)
+    if checked is None:
         return [], set()
-    visuals = build_visual_model(system.model, report.text, system.package_dirs, system.urdf_path)
+    report, visuals = checked
     model = system.model
     bare = {model.frames[model.getFrameId(link)].parentJoint for link, _ in report.missing
             if model.existFrame(link)}
