@@ -10,7 +10,15 @@ import numpy as np
 from .exceptions import InputError
 
 __all__ = ["positive_number", "finite_number", "nonnegative_number", "positive_integer", "finite_array",
-           "finite_vector", "check_vector"]
+           "finite_vector", "check_vector", "is_real_number"]
+
+
+def is_real_number(value) -> bool:
+    """Whether ``value`` is a real number as given (an int or float, numpy's
+    included, or a 0-d array of one): not a bool, a string or a complex."""
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
 
 
 def finite_number(value, label: str, kind: str = "a number") -> float:
@@ -44,8 +52,7 @@ def nonnegative_number(value, label: str) -> float:
 
 def positive_integer(value, label: str) -> int:
     """``value`` as an int >= 1 (an integral float is accepted, a bool is not)."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer, float, np.floating)) \
-            or not float(value).is_integer() or value < 1:
+    if not is_real_number(value) or not float(value).is_integer() or value < 1:
         raise InputError(f"{label} must be a positive integer, got {value!r}")
     return int(value)
 

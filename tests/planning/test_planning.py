@@ -5,6 +5,7 @@ within the limit, passive joints unactuated, and end upright at rest."""
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pinocchio as pin
@@ -105,13 +106,15 @@ def test_a_foreign_file_is_not_a_plan(tmp_path):
 
 
 @pytest.mark.parametrize("edit, message", [
-    (lambda arrays, meta: arrays.update(t=arrays["t"] + 5.0), "times must run from 0 every step"),
+    (lambda arrays, meta: arrays.update(t=arrays["t"] + 5.0), "times must run from 0, but they run from 5 s"),
     (lambda arrays, meta: meta.update(step=0.0), "step must be a positive number"),
     (lambda arrays, meta: meta.update(node_step=float("nan")), "node_step must be a positive number"),
     (lambda arrays, meta: meta.update(joint_names="se"), "joint_names must be a list of joint names"),
     (lambda arrays, meta: meta.update(active_joints=["wrist"]), "must be distinct and include its active joints"),
     (lambda arrays, meta: meta.update(success="false"), "success must be true or false"),
     (lambda arrays, meta: arrays.update(q=arrays["q"] + 0j), "q holds complex128 values"),
+    (lambda arrays, meta: arrays.update(t=arrays["t"] * 1.5), "times must run every step"),
+    (lambda arrays, meta: meta.update(step="x"), "could not convert string to float: 'x'"),
 ])
 def test_a_file_that_does_not_describe_a_plan_is_refused(plan, tmp_path, edit, message):
     """Each an edit of a saved plan that loaded before, then did nothing or
@@ -123,6 +126,16 @@ def test_a_file_that_does_not_describe_a_plan_is_refused(plan, tmp_path, edit, m
     np.savez(tmp_path / "edited.npz", **arrays, meta=np.array(json.dumps(meta)))
     with pytest.raises(ua.InputError, match=f"edited.npz: not a plan written by SwingUpPlan.save .*{message}"):
         ua.SwingUpPlan.load(tmp_path / "edited.npz")
+
+
+def test_a_plan_built_in_code_is_checked_as_a_loaded_one(plan):
+    fields = dict(plan.__dict__)
+    for change, message in ((dict(q=plan.q.tolist()), "plan q must be a float array"),
+                            (dict(tau=plan.tau + 0j), "plan tau must be a float array"),
+                            (dict(step="0.1"), "plan step must be a positive number of seconds, got '0.1'"),
+                            (dict(t=plan.t[:1], q=plan.q[:1], v=plan.v[:1], tau=plan.tau[:1]), "plan has 1 samples")):
+        with pytest.raises(ua.InputError, match=re.escape(message)):
+            ua.SwingUpPlan(**{**fields, **change})
 
 
 @pytest.mark.parametrize("argument, message", [(dict(weights="x"), "weights must be a PlanWeights, got 'x'"),

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._checks import is_real_number
 from .._files import atomic_write, check_size, output_path, read_limit
 from ..exceptions import InputError
 
@@ -207,17 +208,24 @@ class SwingUpPlan:
         InputError
             Naming the inconsistent array.
         """
+        for name in _ARRAYS:
+            if not (isinstance(getattr(self, name), np.ndarray) and getattr(self, name).dtype.kind == "f"):
+                raise InputError(f"plan {name} must be a float array, got {getattr(self, name)!r:.60}")
         K, n, m = len(self.t), len(self.joint_names), len(self.active_joints)
         for name, shape in (("t", (K,)), ("q", (K, n)), ("v", (K, n)), ("tau", (K, m))):
             value = getattr(self, name)
             if value.shape != shape or not np.all(np.isfinite(value)):
                 raise InputError(f"plan {name} has shape {value.shape}, expected {shape} of finite numbers")
         for name in ("step", "node_step"):
-            if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0):
-                raise InputError(f"plan {name} must be a positive number of seconds, got {getattr(self, name)}")
-        if K < 2 or abs(self.t[0]) > 1e-9 or not np.allclose(np.diff(self.t), self.step, rtol=0, atol=1e-9):
-            raise InputError(f"plan times must run from 0 every step = {self.step:g} s "
-                             f"(they run from {self.t[0]:g} s)" if K else "plan has no samples")
+            value = getattr(self, name)
+            if not (is_real_number(value) and np.isfinite(value) and value > 0):
+                raise InputError(f"plan {name} must be a positive number of seconds, got {value!r}")
+        if K < 2:
+            raise InputError(f"plan has {K} samples; it needs at least 2")
+        if abs(self.t[0]) > 1e-9:
+            raise InputError(f"plan times must run from 0, but they run from {self.t[0]:g} s")
+        if not np.allclose(np.diff(self.t), self.step, rtol=0, atol=1e-9):
+            raise InputError(f"plan times must run every step = {self.step:g} s")
         if len(set(self.joint_names)) != n or not set(self.active_joints) <= set(self.joint_names):
             raise InputError(f"plan joints {list(self.joint_names)} must be distinct and include its active joints "
                              f"{list(self.active_joints)}")

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from .._checks import is_real_number
 from ..exceptions import InputError
 from ..model.scales import natural_frequency
 from ..model.system import System
@@ -76,8 +77,7 @@ class Criterion:
             names.append("velocity_tolerance")
         for name in names:
             value = getattr(self, name)
-            if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)) \
-                    or not (np.isfinite(value) and value > 0):
+            if not (is_real_number(value) and np.isfinite(value) and value > 0):
                 raise InputError(f"criterion {name} must be a positive number, got {value!r}")
         if not self.fraction <= 1:
             raise InputError(f"criterion fraction must be in (0, 1], got {self.fraction}")

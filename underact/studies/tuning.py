@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._checks import positive_integer, positive_number
+from .._checks import is_real_number, positive_integer, positive_number
 from .._files import check_size, write_json
 from ..control.swing_up import swing_up
 from ..exceptions import InputError, UnderactWarning
@@ -85,8 +85,7 @@ class Objective:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)) \
-                    or not (np.isfinite(value) and value >= 0):
+            if not (is_real_number(value) and np.isfinite(value) and value >= 0):
                 raise InputError(f"objective weight {f.name} must be a finite number >= 0, got {value!r}")
 
     def cost(self, system: System, results: Sequence[Mapping]) -> float:
