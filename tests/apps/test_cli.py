@@ -111,10 +111,16 @@ def test_robustness_checks_every_file_it_will_write_before_the_runs(tmp_path):
     assert not (tmp_path / "out" / "robustness.json").exists()
 
 
-def test_realaigym_refuses_scale_out_options_without_robustness(tmp_path):
-    done = underact("realaigym", "--quick", "--robot", "acrobot", "--workers", "2", "--journal", tmp_path / "j.jsonl")
-    assert done.returncode == 1 and "--workers, --journal: only with --robustness" in done.stderr
-    assert not (tmp_path / "j.jsonl").exists()
+@pytest.mark.parametrize("options, said", [
+    (["--workers", "2", "--journal", "j.jsonl"], "--workers, --journal: only with --robustness"),
+    (["--robustness", "--figures", "figs"], "--figures: only without --robustness"),
+    (["--robustness", "--json", "out.json", "--journal", "out.json"], "--json and --journal both name"),
+    (["--figures", ""], "--figures: give a folder, not an empty path"),
+])
+def test_realaigym_refuses_options_that_would_be_ignored_or_clash(tmp_path, options, said):
+    done = underact("realaigym", "--quick", "--robot", "acrobot", *options, cwd=tmp_path)
+    assert done.returncode == 1 and said in done.stderr
+    assert not list(tmp_path.iterdir())
 
 
 def test_a_swing_up_shorter_than_the_balance_it_must_hold_says_so(tmp_path):

@@ -255,28 +255,32 @@ def run_swingup(args) -> int:
     return 0
 
 
-#: Each output option and the suffixes its writer takes (or where they are defined).
-_OUTPUTS = (("csv", "simulation.trajectory.SUFFIXES"), ("plot", "viz.plots.FIGURE_SUFFIXES"),
-            ("html", "viz.playback.PAGE_SUFFIXES"), ("json", (".json",)), ("save_plan", (".npz",)))
+#: Each output option and the suffixes its writer takes (or where they are defined), and whether the
+#: writer makes missing folders (a journal does).
+_OUTPUTS = (("csv", "simulation.trajectory.SUFFIXES", False), ("plot", "viz.plots.FIGURE_SUFFIXES", False),
+            ("html", "viz.playback.PAGE_SUFFIXES", False), ("json", (".json",), False),
+            ("save_plan", (".npz",), False), ("journal", (), True))
 
 
 def _check_outputs(args) -> None:
     """Each output a command will write, checked by the function its writer
     uses (an empty path included), and no two of them on one file."""
     files = {}
-    for option, suffixes in _OUTPUTS:
+    for option, suffixes, creates_folders in _OUTPUTS:
         if getattr(args, option, None) is not None:
             if not getattr(args, option):
                 raise InputError(f"--{option.replace('_', '-')}: give a file name, not an empty path")
             if isinstance(suffixes, str):  # the writer's module, imported only when its output is asked for
                 module, _, name = suffixes.rpartition(".")
                 suffixes = getattr(import_module(f"underact.{module}"), name)
-            path = output_path(getattr(args, option), suffixes).resolve()
+            path = output_path(getattr(args, option), suffixes, creates_folders).resolve()
             if path in files:
                 raise InputError(f"--{files[path]} and --{option.replace('_', '-')} both name {path}; "
                                  "give each output its own file")
             files[path] = option.replace("_", "-")
     if getattr(args, "figures", None) is not None:  # a folder the runs fill, made if missing
+        if not args.figures:
+            raise InputError("--figures: give a folder, not an empty path")
         output_path(Path(args.figures) / "figure.png", (".png",), creates_folders=True)
 
 
@@ -295,6 +299,8 @@ def run_realaigym(args) -> int:
                                           ("--journal", args.journal)) if value is not None]
     if scale_out and not args.robustness:
         raise InputError(f"{', '.join(scale_out)}: only with --robustness")
+    if args.figures is not None and args.robustness:
+        raise InputError("--figures: only without --robustness (its runs are scored, not drawn)")
     if args.robustness:
         return _realaigym_robustness(args, robots)
     entries = run_leaderboard(robots, args.methods, duration=2.0 if args.quick else 10.0, figures=args.figures)
