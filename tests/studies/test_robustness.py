@@ -20,7 +20,7 @@ from underact.studies.executors import SerialExecutor, local_executor
 from underact.studies.journal import Journal
 from underact.studies.perturbations import EFFECTS, Perturbation
 from underact.studies.runs import run_all
-from underact.studies.specs import SystemSpec
+from underact.studies.specs import SystemSpec, controller_spec
 from underact.studies.sweeps import basin, gain_sweep
 from underact.studies.tuning import load_gains, tune
 from underact.viz.studies import plot_battery, plot_map
@@ -256,6 +256,18 @@ def no_simulation(monkeypatch):
 def test_bad_input_is_refused_before_any_simulation(acrobot, no_simulation, call, message):
     with pytest.raises(InputError, match=message):
         call(acrobot)
+
+
+@pytest.mark.parametrize("method", ["collocated", "noncollocated", "energy"])
+def test_the_gains_a_spec_reads_back_are_gains_its_method_takes(acrobot, method):
+    """What tune starts from and saves: swing_up takes every one, and builds
+    the same controller from them (the energy method's spring and damping
+    were read back as kp, which it refuses)."""
+    defaults = controller_spec(acrobot, method, None, {}).defaults(acrobot)
+    again = controller_spec(acrobot, method, None, defaults).defaults(acrobot)
+    assert set(again) == set(defaults)
+    for name in defaults:
+        np.testing.assert_allclose(again[name], defaults[name], rtol=1e-12)
 
 
 @pytest.mark.parametrize("content, message", [

@@ -137,6 +137,10 @@ _GAIN_PATHS = {
     "threshold": ("threshold",),
     "R": ("balance", "R"),
 }
+#: The energy method's: its EnergyPFL keeps the spring and damping gains of
+#: swing_up as kp and kv, and has no kd.
+_ENERGY_GAIN_PATHS = {**{name: path for name, path in _GAIN_PATHS.items() if name not in ("kp", "kd")},
+                      "spring": ("swing_up", "kp"), "damping": ("swing_up", "kv")}
 
 
 @dataclass(frozen=True)
@@ -194,12 +198,14 @@ class ControllerSpec:
         Returns
         -------
         dict of str to numpy.ndarray
-            ``alpha``, ``energy_gain``, ``kp``, ``kd``, ``threshold`` and
-            ``R``, each present when the controller has it.
+            ``alpha``, ``energy_gain``, ``kp``, ``kd`` (the energy method's
+            ``spring`` and ``damping`` instead), ``threshold`` and ``R``, each
+            present when the controller has it: every one a gain of
+            :func:`~underact.swing_up` for the method.
         """
         controller = self(system)
         gains = {}
-        for name, path in _GAIN_PATHS.items():
+        for name, path in (_ENERGY_GAIN_PATHS if self.method == "energy" else _GAIN_PATHS).items():
             value = controller
             for attribute in path:
                 value = getattr(value, attribute, None)
