@@ -162,9 +162,12 @@ def inertial_coupling(
             # tolerances stop a few milliradians short of it
             options={"ftol": 1e-15, "gtol": 1e-12},
         )
-        value = coupling_singular_value(system, res.x)
-        if value < best_value:  # an unbounded angle reported in [-pi, pi)
-            best_q, best_value = np.where(free_angles, (res.x + np.pi) % (2 * np.pi) - np.pi, res.x), value
+        # an unbounded angle reported in [-pi, pi), and sigma_min taken there (near a rank loss the rounding
+        # of cos and sin at a far-off angle shows in its leading digits)
+        q = np.where(free_angles, (res.x + np.pi) % (2 * np.pi) - np.pi, res.x)
+        value = coupling_singular_value(system, q)
+        if value < best_value:
+            best_q, best_value = q, value
     tolerance = rtol * scale
     holds = bool(best_value > tolerance)
     reason = "" if holds else (
