@@ -24,7 +24,7 @@ import numpy as np
 from .._checks import positive_number
 from .._files import output_path, safe_name
 from ..control.swing_up import FALLBACKS, TRACKERS
-from ..exceptions import InputError, MeshWarning, ModelError, UnderactError, UnderactWarning
+from ..exceptions import InputError, MeshWarning, UnderactError, UnderactWarning
 from ..planning.jit import METHODS as PLANNING_METHODS
 
 __all__ = ["main", "build_parser"]
@@ -162,10 +162,10 @@ def run_info(args) -> int:
     for row in rows:
         print("  ".join(cell.ljust(width) for cell, width in zip(row, widths)).rstrip())
     print(inertial_coupling(system))
-    try:
+    if system.gravity <= 0:
+        print("upright configuration: none (without gravity every configuration is an equilibrium)")
+    else:
         print(f"upright configuration: {np.round(system.upright_configuration(), 6).tolist()}")
-    except ModelError as err:
-        print(f"upright configuration: none ({err})")
     return 0
 
 
