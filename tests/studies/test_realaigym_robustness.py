@@ -267,11 +267,13 @@ def test_a_model_predicting_wrapper_runs_only_at_its_own_step(acrobot):
     estimator = ua.StateEstimator(Constant(0.0), acrobot, 2e-3, velocity_noise=0.05)
     for controller in (estimator, MeasurementDelay(estimator, 4e-3)):
         with pytest.raises(ua.InputError, match=f"controller {type(controller).__name__} predicts with a model "
-                                                "stepped every 0.002 s .* called every 0.001 s: give control_dt"):
+                                                "stepped every 0.002 s, but it would be called every 0.001 s"):
             ua.simulate(acrobot, controller, np.zeros(2), np.zeros(2), duration=0.01, dt=1e-3)
         assert ua.simulate(acrobot, controller, np.zeros(2), np.zeros(2), duration=0.01, dt=1e-3, control_dt=2e-3)
     with pytest.raises(ua.InputError, match="the controller wrapped must be callable"):
         ua.StateEstimator(None, acrobot, 2e-3, velocity_noise=0.05)
+    no_delay = ua.DelayCompensator(Constant(0.0), acrobot, 0.0, 2e-3)  # predicts nothing: any step will do
+    assert ua.simulate(acrobot, no_delay, np.zeros(2), np.zeros(2), duration=0.01, dt=1e-3)
 
 
 def test_the_robustness_benchmark_quick_mode_writes_every_category(tmp_path):

@@ -39,9 +39,10 @@ class _ModelPrediction(ControllerWrapper):
     must be called every ``dt``: :attr:`control_period`)."""
 
     @property
-    def control_period(self) -> float:
-        """The period (s) the wrapper must be called at: its model's step."""
-        return self.dt
+    def control_period(self) -> float | None:
+        """The period (s) the wrapper must be called at: its model's step
+        (None when it keeps no torques, so never steps: a zero delay)."""
+        return self.dt if self._kept else None
 
     def __init__(self, inner, system: System, dt: float, kept: int) -> None:
         super().__init__(inner)

@@ -91,9 +91,8 @@ def simulate(
     dt, control_every, substeps = check_steps(duration, dt, control_dt, substeps)
     period = getattr(controller, "control_period", None)  # a wrapper that predicts over its own step
     if period is not None and abs(period - control_every * dt) > 1e-9 * period:
-        raise InputError(f"controller {type(controller).__name__} predicts with a model stepped every {period:g} s "
-                         f"(a StateEstimator or DelayCompensator), but it would be called every "
-                         f"{control_every * dt:g} s: give control_dt = {period:g}")
+        raise InputError(f"controller {type(controller).__name__} predicts with a model stepped every {period:g} s, "
+                         f"but it would be called every {control_every * dt:g} s: give control_dt = {period:g}")
     steps = int(round(float(duration) / dt))
     if hasattr(controller, "reset"):
         controller.reset()
