@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import pickle
+import warnings
 
 import numpy as np
 import pytest
@@ -272,7 +273,7 @@ def test_the_gains_a_spec_reads_back_are_gains_its_method_takes(acrobot, method)
 
 @pytest.mark.parametrize("content, message", [
     ('{"gains": [1, 2]}', '"gains" must be a JSON object of gains by name, got list'),
-    ('{"method": "collocated", "kp": 5}', r"\['method'\] are arguments of swing_up, not gains"),
+    ('{"method": "collocated", "kp": 5, "tracking": "pfl"}', r"\['tracking'\] are arguments of swing_up, not gains"),
     ('{"torque_limit": 1, "goal": [0, 0]}', r"\['goal', 'torque_limit'\] are arguments of swing_up"),
 ])
 def test_a_gains_file_holds_gains_only(tmp_path, content, message):
@@ -284,10 +285,14 @@ def test_a_gains_file_holds_gains_only(tmp_path, content, message):
 
 def test_gains_tuned_on_another_robot_are_warned_about(acrobot, pendubot, tmp_path):
     path = tmp_path / "gains.json"
-    path.write_text(json.dumps({"system": "acrobot", "method": "collocated", "gains": {"kp": 5.0}}))
-    assert load_gains(path, "collocated", acrobot) == {"kp": 5.0}
-    with pytest.warns(ua.UnderactWarning, match="holds gains tuned on 'acrobot', not 'pendubot'"):
-        assert load_gains(path, "collocated", pendubot) == {"kp": 5.0}
+    for content in ({"system": "acrobot", "method": "collocated", "gains": {"kp": 5.0}},
+                    {"system": "acrobot", "method": "collocated", "kp": 5.0}):  # TuneResult.save's, and flat
+        path.write_text(json.dumps(content))
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # none for the robot they were tuned on
+            assert load_gains(path, "collocated", acrobot) == {"kp": 5.0}
+        with pytest.warns(ua.UnderactWarning, match="holds gains tuned on 'acrobot', not 'pendubot'"):
+            assert load_gains(path, "collocated", pendubot) == {"kp": 5.0}
 
 
 def test_a_run_outside_the_position_limits_fails_the_criterion(tmp_path):

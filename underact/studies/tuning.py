@@ -208,8 +208,9 @@ class TuneResult:
 
 
 def load_gains(path: str | Path, method: str | None = None, system: System | None = None) -> dict:
-    """The gains saved by :meth:`TuneResult.save` (or any JSON object of
-    gains, or one with a ``"gains"`` entry), for ``swing_up(system, **gains)``.
+    """The gains saved by :meth:`TuneResult.save` (or a flat JSON object of
+    gains, which may also give the ``"method"`` and ``"system"`` they are
+    for), for ``swing_up(system, **gains)``.
 
     Parameters
     ----------
@@ -244,11 +245,12 @@ def load_gains(path: str | Path, method: str | None = None, system: System | Non
         raise InputError(f"{path} holds no JSON object of gains")
     if method is not None and data.get("method", method) != method:
         raise InputError(f"{path} holds gains for the {data['method']} method, not {method}")
-    tuned_on = data.get("system") if "gains" in data else None
+    tuned_on = data.get("system")
     if system is not None and tuned_on is not None and tuned_on != system.model.name:
         warnings.warn(f"{path} holds gains tuned on {tuned_on!r}, not {system.model.name!r} ({system.source})",
                       UnderactWarning, stacklevel=2)
-    gains = data.get("gains", data)
+    # a flat file's "method" and "system" say what the gains are for, as TuneResult.save's entries do
+    gains = data["gains"] if "gains" in data else {k: v for k, v in data.items() if k not in ("method", "system")}
     if not isinstance(gains, dict):
         raise InputError(f'{path}: "gains" must be a JSON object of gains by name, got {type(gains).__name__}')
     arguments = sorted(set(gains) & set(_SWING_UP_ARGUMENTS))
