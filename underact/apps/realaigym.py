@@ -184,7 +184,9 @@ def format_leaderboard(entries: list[Entry]) -> str:
                              "" if np.isnan(e.handover_step) else f"{e.handover_step:.3f}"))
         width = _label_width(row[1] for row in rows)
         seconds = "/".join(f"{d:g}" for d in sorted({e.duration for e in entries if e.robot == robot}))
-        lines.append(f"RealAIGym {robot} (v2, 6 N m, {seconds} s, RK4 at 2 ms)")
+        runs = f"{seconds} s" if seconds == f"{DURATION:g}" else \
+            f"underact's runs {seconds} s, the published {DURATION:g} s"
+        lines.append(f"RealAIGym {robot} (v2, 6 N m, {runs}, RK4 at 2 ms)")
         lines.append(f"  {'entry':<{width}}{'score':>7}{'t up':>7}{'E [J]':>8}{'tau cost':>9}{'smooth':>8}{'vel':>9}"
                      f"{'peak':>7}{'step':>7}")
         for score, name, *terms, peak, step in sorted(rows, key=lambda row: -row[0]):
