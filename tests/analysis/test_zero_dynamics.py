@@ -301,4 +301,4 @@ def test_paper_command_refuses_before_writing_anything(tmp_path, capsys):
     assert not out.exists()
     with pytest.raises(ua.InputError, match="use .png, .svg or .pdf"):
         reproduce(out, quick=True, fmt="jpg")
-    assert not list(out.iterdir())
+    assert not out.exists()

@@ -167,11 +167,11 @@ def reproduce(out_dir: str | Path, quick: bool = False, settings: PaperSettings 
                          f"passive joint is at the base; this system has n = {system.n}, passive "
                          f"{list(system.passive_joints)}")
     out = Path(out_dir)
+    output_path(out / f"summary.{fmt}", FIGURE_SUFFIXES, creates_folders=True)  # a bad format now
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise InputError(f"cannot create the output folder {out}: {err.strerror or err}") from None
-    output_path(out / f"summary.{fmt}", FIGURE_SUFFIXES)  # a bad format now, not after the figures
     summary = {
         "system": repr(system),
         "settings": asdict(settings),
