@@ -68,6 +68,8 @@ def test_public_calls_on_states_refuse_what_is_not_real_numbers(acrobot, q, mess
             call(q, [0.0, 0.0])
     with pytest.raises(ua.InputError, match=r"states must be \(\.\.\., 2\) arrays, got shape \(3,\)"):
         acrobot.outside_position_limits(np.zeros(3))
+    with pytest.raises(ua.InputError, match=message):
+        acrobot.outside_position_limits(q)
 
 
 def test_parts_built_for_another_robot_are_refused(acrobot, pendubot):

@@ -829,9 +829,14 @@ class System:
         Raises
         ------
         InputError
-            ``q`` is not of n coordinates.
+            ``q`` is not real numbers, n to a state.
         """
-        q = np.asarray(q, dtype=float)
+        if np.iscomplexobj(q):
+            raise InputError(f"{self.source}: states must be real numbers, got complex values")
+        try:
+            q = np.asarray(q, dtype=float)
+        except (TypeError, ValueError) as err:
+            raise InputError(f"{self.source}: states must be arrays of numbers: {err}") from None
         if q.ndim == 0 or q.shape[-1] != self.n:
             raise InputError(f"{self.source}: states must be (..., {self.n}) arrays, got shape {q.shape}")
         lower = np.array([joint.lower for joint in self.joints])
