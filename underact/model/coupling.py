@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import CouplingError
+from .coordinates import wrap_angles
 from .system import System, check_system
 
 __all__ = ["CouplingReport", "inertial_coupling", "coupling_singular_value", "require_coupling"]
@@ -164,7 +165,7 @@ def inertial_coupling(
         )
         # an unbounded angle reported in [-pi, pi), and sigma_min taken there (near a rank loss the rounding
         # of cos and sin at a far-off angle shows in its leading digits)
-        q = np.where(free_angles, (res.x + np.pi) % (2 * np.pi) - np.pi, res.x)
+        q = wrap_angles(res.x, free_angles)
         value = coupling_singular_value(system, q)
         if value < best_value:
             best_q, best_value = q, value
