@@ -10,7 +10,7 @@ import numpy as np
 from .exceptions import InputError
 
 __all__ = ["positive_number", "finite_number", "nonnegative_number", "positive_integer", "finite_array",
-           "finite_vector", "check_vector", "is_real_number"]
+           "finite_vector", "check_vector", "is_real_number", "real_array"]
 
 
 def is_real_number(value) -> bool:
@@ -19,6 +19,18 @@ def is_real_number(value) -> bool:
     if isinstance(value, np.ndarray) and value.ndim == 0:
         value = value[()]
     return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+
+
+def real_array(value, label: str) -> np.ndarray:
+    """``value`` as a float array of any shape (NaN and inf pass), or
+    :class:`InputError` naming ``label``: complex values (numpy would keep
+    their real part, with a warning only) or entries that are not numbers."""
+    if np.iscomplexobj(value):
+        raise InputError(f"{label} must be real numbers, got complex values")
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise InputError(f"{label} must be arrays of numbers: {err}") from None
 
 
 def finite_number(value, label: str, kind: str = "a number") -> float:

@@ -8,7 +8,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 import pinocchio as pin
 
-from .._checks import finite_number
+from .._checks import finite_number, real_array
 from .._kernels.saturation import saturate_in_place
 from ..exceptions import InputError
 from ..model.system import System, check_system
@@ -413,12 +413,7 @@ def checked_states(system: System, q, v) -> tuple[np.ndarray, np.ndarray]:
     whose kernels index without bounds checks (controllers pass checked
     states to :meth:`Reference.evaluate`). Entries may be NaN: the
     zero-dynamics analysis passes NaN where a reference must not read."""
-    if np.iscomplexobj(q) or np.iscomplexobj(v):  # numpy would keep the real part, with a warning only
-        raise InputError("states must be real numbers, got complex values")
-    try:
-        q, v = np.atleast_1d(np.asarray(q, dtype=float)), np.atleast_1d(np.asarray(v, dtype=float))
-    except (TypeError, ValueError) as err:
-        raise InputError(f"states must be arrays of numbers: {err}") from None
+    q, v = np.atleast_1d(real_array(q, "states")), np.atleast_1d(real_array(v, "states"))
     if q.ndim > 2 or q.shape[-1] != system.n or v.shape != q.shape:
         raise InputError(f"states must be ({system.n},) or (N, {system.n}) arrays of the same "
                          f"shape, got q {q.shape} and v {v.shape}")

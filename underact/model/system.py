@@ -19,7 +19,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from .._checks import check_vector, positive_number
+from .._checks import check_vector, positive_number, real_array
 from .._kernels.planar import PlanarBody, planar_body
 from .._kernels.rigid_body import RigidBody, rigid_body
 from ..exceptions import AnnotationError, InputError, ModelError, SimulationError
@@ -831,12 +831,7 @@ class System:
         InputError
             ``q`` is not real numbers, n to a state.
         """
-        if np.iscomplexobj(q):
-            raise InputError(f"{self.source}: states must be real numbers, got complex values")
-        try:
-            q = np.asarray(q, dtype=float)
-        except (TypeError, ValueError) as err:
-            raise InputError(f"{self.source}: states must be arrays of numbers: {err}") from None
+        q = real_array(q, f"{self.source}: states")
         if q.ndim == 0 or q.shape[-1] != self.n:
             raise InputError(f"{self.source}: states must be (..., {self.n}) arrays, got shape {q.shape}")
         lower = np.array([joint.lower for joint in self.joints])

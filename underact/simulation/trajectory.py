@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._checks import real_array
 from .._files import atomic_write, check_size, output_path, read_limit
 from ..exceptions import InputError
 
@@ -62,16 +63,9 @@ class Trajectory:
     saturated: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
-        for name in ("t", "q", "v", "tau"):
-            if np.iscomplexobj(getattr(self, name)):  # numpy would drop the imaginary part with a warning only
-                raise InputError(f"trajectory {name} must be real numbers, got complex values")
-        try:
-            self.t = np.asarray(self.t, dtype=float)
-            self.q = np.atleast_2d(np.asarray(self.q, dtype=float))
-            self.v = np.atleast_2d(np.asarray(self.v, dtype=float))
-            self.tau = np.asarray(self.tau, dtype=float)
-        except (TypeError, ValueError) as err:
-            raise InputError(f"trajectory t, q, v and tau must be arrays of numbers: {err}") from None
+        self.t, self.tau = real_array(self.t, "trajectory t"), real_array(self.tau, "trajectory tau")
+        self.q = np.atleast_2d(real_array(self.q, "trajectory q"))
+        self.v = np.atleast_2d(real_array(self.v, "trajectory v"))
         if self.t.ndim != 1 or self.t.size == 0:
             raise InputError(f"trajectory t must be a non-empty 1-D array of times, got shape {self.t.shape}")
         n_samples = len(self.t)
