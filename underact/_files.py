@@ -28,7 +28,14 @@ from typing import IO
 
 from .exceptions import InputError
 
-__all__ = ["output_path", "atomic_write", "write_json", "check_size", "read_limit", "safe_name", "MAX_READ_BYTES"]
+__all__ = ["output_path", "atomic_write", "write_json", "check_size", "read_limit", "safe_name", "MAX_READ_BYTES",
+           "TRAJECTORY_SUFFIXES", "FIGURE_SUFFIXES", "PAGE_SUFFIXES"]
+
+#: What each writer writes, here so a command can check an output before it
+#: imports the writer (matplotlib, meshcat): trajectories, figures, pages.
+TRAJECTORY_SUFFIXES = (".csv", ".npz")
+FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
+PAGE_SUFFIXES = (".html", ".htm")
 
 #: Largest file read by default (bytes): 256 MiB. Override with ``limit=`` or
 #: the environment variable ``UNDERACT_MAX_FILE_BYTES``.

@@ -15,14 +15,13 @@ import sys
 import time
 import warnings
 from collections.abc import Sequence
-from importlib import import_module
 from importlib.metadata import version
 from pathlib import Path
 
 import numpy as np
 
 from .._checks import positive_number
-from .._files import output_path, safe_name
+from .._files import FIGURE_SUFFIXES, PAGE_SUFFIXES, TRAJECTORY_SUFFIXES, output_path, safe_name
 from ..control.swing_up import FALLBACKS, TRACKERS
 from ..exceptions import InputError, MeshWarning, UnderactError, UnderactWarning
 from ..planning.jit import METHODS as PLANNING_METHODS
@@ -255,11 +254,10 @@ def run_swingup(args) -> int:
     return 0
 
 
-#: Each output option and the suffixes its writer takes (or where they are defined), and whether the
-#: writer makes missing folders (a journal does).
-_OUTPUTS = (("csv", "simulation.trajectory.SUFFIXES", False), ("plot", "viz.plots.FIGURE_SUFFIXES", False),
-            ("html", "viz.playback.PAGE_SUFFIXES", False), ("json", (".json",), False),
-            ("save_plan", (".npz",), False), ("journal", (), True))
+#: Each output option, the suffixes its writer takes, and whether the writer
+#: makes missing folders (a journal does).
+_OUTPUTS = (("csv", TRAJECTORY_SUFFIXES, False), ("plot", FIGURE_SUFFIXES, False), ("html", PAGE_SUFFIXES, False),
+            ("json", (".json",), False), ("save_plan", (".npz",), False), ("journal", (), True))
 
 
 def _check_outputs(args) -> None:
@@ -270,9 +268,6 @@ def _check_outputs(args) -> None:
         if getattr(args, option, None) is not None:
             if not getattr(args, option):
                 raise InputError(f"--{option.replace('_', '-')}: give a file name, not an empty path")
-            if isinstance(suffixes, str):  # the writer's module, imported only when its output is asked for
-                module, _, name = suffixes.rpartition(".")
-                suffixes = getattr(import_module(f"underact.{module}"), name)
             path = output_path(getattr(args, option), suffixes, creates_folders).resolve()
             if path in files:
                 raise InputError(f"--{files[path]} and --{option.replace('_', '-')} both name {path}; "

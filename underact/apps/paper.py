@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._files import output_path, write_json
+from .._files import FIGURE_SUFFIXES, output_path, write_json
 from ..analysis import (
     CollocatedZeroDynamics,
     NonCollocatedZeroDynamics,
@@ -32,7 +32,7 @@ from ..model.system import System, load
 from ..simulation.metrics import evaluate_swing_up
 from ..simulation.simulate import simulate
 from ..simulation.trajectory import Trajectory
-from ..viz.plots import FIGURE_SUFFIXES, plot_time_history, save_figure
+from ..viz.plots import plot_time_history, save_figure
 from ..viz.zero_dynamics import (
     plot_phase_portrait,
     plot_reference,

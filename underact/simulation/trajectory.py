@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .._checks import real_array
+from .._files import TRAJECTORY_SUFFIXES as SUFFIXES  # what Trajectory.save writes
 from .._files import atomic_write, check_size, output_path, read_limit
 from ..exceptions import InputError
 
@@ -300,8 +301,6 @@ class Trajectory:
             raise InputError(f"{path}: {err}") from None
 
 
-#: Suffixes :meth:`Trajectory.save` writes.
-SUFFIXES = (".csv", ".npz")
 _NPZ_KEYS = ("t", "q", "v", "tau", "mode", "saturated", "joint_names", "active_joints")
 #: The last line of a CSV: ``# end: <rows> rows``, so a cut file is detected.
 _END = "# end: "

@@ -43,7 +43,7 @@ import umsgpack
 from meshcat.animation import Animation
 
 from .._checks import check_vector, positive_number
-from .._files import atomic_write, output_path
+from .._files import PAGE_SUFFIXES, atomic_write, output_path
 from ..exceptions import InputError, MeshWarning, ModelError, UnderactWarning
 from ..model.system import System, check_system
 from ..model.urdf import MeshReport, build_visual_model, read_urdf, resolve_meshes
@@ -52,7 +52,6 @@ from ..simulation.trajectory import Trajectory
 __all__ = ["play", "export_html", "check_visuals", "PAGE_SUFFIXES"]
 
 #: What :func:`export_html` writes.
-PAGE_SUFFIXES = (".html", ".htm")
 #: The most frames a page or a live playback holds (11 minutes at 30 fps).
 MAX_FRAMES = 20_000
 #: The longest playback, in seconds of wall time.

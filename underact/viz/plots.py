@@ -14,7 +14,7 @@ import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from .._checks import positive_number  # noqa: E402
-from .._files import atomic_write, output_path  # noqa: E402
+from .._files import FIGURE_SUFFIXES, atomic_write, output_path  # noqa: E402
 from ..exceptions import InputError  # noqa: E402
 from ..model.system import check_system  # noqa: E402
 from ..simulation.trajectory import Trajectory  # noqa: E402
@@ -22,7 +22,6 @@ from ..simulation.trajectory import Trajectory  # noqa: E402
 __all__ = ["plot_time_history", "save_figure", "new_axes", "FIGURE_SUFFIXES"]
 
 #: The formats :func:`save_figure` writes, by suffix.
-FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
 
 _MODE_COLORS = {"swing-up": "#fde7c8", "balance": "#d4ecd4"}
 
