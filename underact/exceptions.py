@@ -45,7 +45,8 @@ class CouplingError(UnderactError):
 
 
 class SimulationError(UnderactError):
-    """A closed-loop simulation cannot go on (non-finite state or torque)."""
+    """A closed-loop simulation cannot go on (non-finite state or torque),
+    or a controller's law overflowed at a finite state (non-finite torque)."""
 
 
 class TorqueLimitError(UnderactError):

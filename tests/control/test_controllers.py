@@ -245,6 +245,21 @@ def test_simulation_reports_non_finite_torque(acrobot):
         ua.simulate(acrobot, lambda t, q, v: np.array([np.nan]), [0.0, 0.0], [0.0, 0.0], duration=1.0)
 
 
+def test_a_law_that_overflows_at_a_finite_state_says_so(acrobot):
+    """At |v| ~ 1e200 the recipe's terms overflow; the call, compiled or
+    not, and the batched law name the state rather than return nan."""
+    q, fast = np.array([0.1, 0.2]), np.array([1e200, 1e200])
+    recipe = ua.swing_up(acrobot)
+    for controller in (recipe, ua.CompiledController(recipe)):
+        with pytest.raises(ua.SimulationError, match=r"non-finite torque .* at t = 0.5 s \(q = \[0.1, 0.2\], v = "):
+            controller(0.5, q, fast)
+    batch = ua.batch.BatchDynamics(acrobot)
+    Q, V = np.array([[0.1, 0.2], [0.1, 0.2]]), np.array([[0.0, 0.0], fast])
+    with pytest.raises(ua.SimulationError, match=r"for state 1 .* \(1 of 2 states\)"):
+        ua.batch.control_batch(recipe, 0.0, Q, V, batch)
+    assert np.isfinite(ua.batch.control_batch(recipe, 0.0, Q[:1], V[:1], batch)).all()
+
+
 def test_simulation_zero_order_hold(acrobot):
     calls = []
 

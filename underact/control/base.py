@@ -10,13 +10,24 @@ import pinocchio as pin
 
 from .._checks import finite_number, real_array
 from .._kernels.saturation import saturate_in_place
-from ..exceptions import InputError
+from ..exceptions import InputError, SimulationError
 from ..model.system import System, check_system
 
 __all__ = ["Controller", "ModelBasedController", "SwitchingController", "as_gain", "as_torque_limit", "angle_flags",
            "stacked", "checked_states"]
 
 FLOAT = np.dtype(float)
+
+
+def _finite_torque(tau) -> bool:
+    """Whether a law's torque is finite: the sum of a few Python floats,
+    then numpy's test only when the sum is not (it may just overflow). What
+    is not an array of numbers passes: the simulators name that."""
+    try:
+        values = np.asarray(tau, dtype=float)
+    except (TypeError, ValueError):
+        return True
+    return math.isfinite(sum(values.ravel().tolist())) or bool(np.isfinite(values).all())
 
 
 class Controller(ABC):
@@ -92,6 +103,9 @@ class Controller(ABC):
         InputError
             ``t`` is not a finite number, or ``q`` or ``v`` is not a finite
             vector of n numbers.
+        SimulationError
+            The law overflowed: the torque it gives is not finite (a finite
+            but extreme state, e.g. |v| ~ 1e200); the message gives t, q, v.
         """
         try:
             fits = (q.shape == v.shape == self._state_shape and q.dtype is FLOAT and v.dtype is FLOAT
@@ -101,7 +115,11 @@ class Controller(ABC):
         if not fits:
             t = finite_number(t, "t")
             q, v = self.system.check_state(q, v)
-        return self._control(t, q, v)
+        tau = self._control(t, q, v)
+        if not _finite_torque(tau):
+            raise SimulationError(f"{type(self).__name__} returned a non-finite torque {np.asarray(tau).tolist()} "
+                                  f"at t = {t:.6g} s (q = {q.tolist()}, v = {v.tolist()})")
+        return tau
 
     def _finite(self, t: float, q: np.ndarray, v: np.ndarray) -> bool:
         """A quick test that ``t`` and the float vectors are finite: a nan or

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import positive_integer, thread_count
+from .._checks import finite_number, positive_integer, thread_count
 from .._kernels.programs import run_batch
 from ..control.base import Controller
 from ..control.supervisor import Supervisor
@@ -60,8 +60,11 @@ def control_batch(controller: Controller, t: float, Q: np.ndarray, V: np.ndarray
         ``Q``/``V`` are not finite (N, n) arrays for the controller's
         system, the dynamics' system has other joints or other active ones,
         or the controller has no batched law.
+    SimulationError
+        The law overflowed at a (finite) state: the message names the first.
     """
     _require_controller(controller)
+    t = finite_number(t, "t")
     Q, V = dynamics.check_states(Q, V)
     check_same_joints(controller.system, dynamics.system, f"controller {type(controller).__name__}")
     if balancing is None:
@@ -69,7 +72,14 @@ def control_batch(controller: Controller, t: float, Q: np.ndarray, V: np.ndarray
     elif not (isinstance(balancing, np.ndarray) and balancing.dtype == bool and balancing.shape == (len(Q),)):
         raise InputError(f"balancing must be a bool array of one mode per state ({len(Q)},), updated in place; "
                          f"got {balancing!r:.80}")
-    return controller.batch_torques(t, Q, V, dynamics, balancing)
+    tau = controller.batch_torques(t, Q, V, dynamics, balancing)
+    overflowed = np.flatnonzero(~np.isfinite(tau).all(axis=1))
+    if overflowed.size:
+        i = overflowed[0]
+        raise SimulationError(f"{type(controller).__name__} returned a non-finite torque {tau[i].tolist()} for "
+                              f"state {i} (q = {Q[i].tolist()}, v = {V[i].tolist()}) at t = {t:.6g} s "
+                              f"({overflowed.size} of {len(Q)} states)")
+    return tau
 
 
 def _require_controller(controller) -> None:
