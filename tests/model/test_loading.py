@@ -115,6 +115,20 @@ def test_from_pinocchio():
         ua.System.from_pinocchio(model)
 
 
+def test_limits_that_leave_no_range_are_refused_and_none_is_unbounded(tmp_path):
+    """URDF's 0..0 means no limits were given; equal nonzero or inverted
+    limits (set on a Pinocchio model) lock the joint: refused, named."""
+    model = pin.buildModelFromUrdf(str(two_link_urdf(tmp_path, joint_type="revolute", first_type="revolute")))
+    for lower, upper, unbounded in ((0.0, 0.0, True), (1.0, 1.0, False), (1.0, -1.0, False)):
+        model.lowerPositionLimit[1], model.upperPositionLimit[1] = lower, upper
+        if unbounded:
+            joint = ua.System.from_pinocchio(model, passive=["j1"]).joints[1]
+            assert (joint.lower, joint.upper) == (-np.inf, np.inf)
+            continue
+        with pytest.raises(ua.ModelError, match=rf"joint 'j2' has position limits {lower:g} \.\. {upper:g}, no range"):
+            ua.System.from_pinocchio(model, passive=["j1"])
+
+
 # -- refusals -----------------------------------------------------------------
 
 

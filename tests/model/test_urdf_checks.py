@@ -30,6 +30,8 @@ def edited(tmp_path, old, new, count=1):
      r"joint 'elbow': <origin xyz=\.\.\.> must be 3 numbers"),
     (ELBOW, ELBOW.replace("continuous", "revolute") + '<limit lower="1" upper="-1" effort="1" velocity="1"/>',
      r"joint 'elbow': <limit lower=1 upper=-1> is an empty range"),
+    (ELBOW, ELBOW.replace("continuous", "revolute") + '<limit lower="0.5" upper="0.5" effort="1" velocity="1"/>',
+     r"edited\.urdf: joint 'elbow' has position limits 0\.5 \.\. 0\.5, no range to move in \(a locked joint\)"),
     (ELBOW, ELBOW + '<dynamics damping="-5"/>', r"joint 'elbow': <dynamics damping=\.\.\.> must not be negative"),
     ('<axis xyz="0 -1 0"/>\n  </joint>\n\n  <joint name="elbow"',
      '<axis xyz="0 0 0"/>\n  </joint>\n\n  <joint name="elbow"', "joint 'shoulder' has a zero-length axis"),

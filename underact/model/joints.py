@@ -30,7 +30,7 @@ class JointInfo:
         Whether the joint is unactuated.
     lower, upper : float
         The URDF position limits (``-inf``/``inf`` for a continuous joint,
-        or when the URDF gives an empty range such as 0..0).
+        or when the URDF gives none: 0..0).
     damping : float
         Viscous damping (N m s/rad or N s/m), applied in ``h``.
     friction : float
@@ -73,12 +73,17 @@ def joint_kinds(model: pin.Model, source: str) -> list[str]:
     return kinds
 
 
-def joint_info(model: pin.Model, j: int, kind: str, passive: bool) -> JointInfo:
-    """The :class:`JointInfo` of Pinocchio joint ``j``."""
+def joint_info(model: pin.Model, j: int, kind: str, passive: bool, source: str) -> JointInfo:
+    """The :class:`JointInfo` of Pinocchio joint ``j``, or :class:`ModelError`
+    for limits that leave it no range (``source`` names the model); 0..0 is
+    URDF's "no limits given"."""
     iq, iv = model.idx_qs[j], model.idx_vs[j]
     lower, upper = -np.inf, np.inf
     if kind != "continuous":
         lo, up = float(model.lowerPositionLimit[iq]), float(model.upperPositionLimit[iq])
+        if up < lo or (up == lo != 0.0):
+            raise ModelError(f"{source}: joint {model.names[j]!r} has position limits {lo:g} .. {up:g}, no range "
+                             "to move in (a locked joint); give it a range, or make it a fixed joint")
         if np.isfinite(lo) and np.isfinite(up) and up > lo and max(abs(lo), abs(up)) < 1e10:
             lower, upper = lo, up
     return JointInfo(model.names[j], kind, passive, lower, upper, float(model.damping[iv]),

@@ -171,7 +171,7 @@ class System:
         self.blocks = Blocks.from_indices(self.passive_index, self.active_index)
         self.damping = np.array(self.model.damping, dtype=float)
         self.damped = bool(np.any(self.damping != 0))
-        self.joints = tuple(joint_info(self.model, j, kinds[j - 1], names[j - 1] in passive_names)
+        self.joints = tuple(joint_info(self.model, j, kinds[j - 1], names[j - 1] in passive_names, source)
                             for j in range(1, self.model.njoints))
         self.is_angle = np.array([info.is_angle for info in self.joints])
         self.coordinates = Coordinates(self.model, [kind == "continuous" for kind in kinds])
