@@ -10,7 +10,7 @@ import numpy as np
 from .exceptions import InputError
 
 __all__ = ["positive_number", "finite_number", "nonnegative_number", "positive_integer", "finite_array",
-           "finite_vector", "check_vector", "is_real_number", "real_array"]
+           "finite_vector", "check_vector", "is_real_number", "float_array", "real_array"]
 
 
 def is_real_number(value) -> bool:
@@ -21,6 +21,27 @@ def is_real_number(value) -> bool:
     return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
 
 
+def _floats(value, copy: bool = False) -> np.ndarray:
+    """``value`` as a float array, or TypeError for bools, strings and
+    complex values, which numpy would convert ("5" to 5.0, True to 1.0, a
+    complex array to its real part) although none of them is a quantity."""
+    arr = np.asarray(value)
+    if arr.dtype.kind in "bcUSV" or (arr.dtype.kind == "O" and any(
+            isinstance(x, (str, bytes, bool, np.bool_, complex)) for x in arr.flat)):
+        raise TypeError(f"not real numbers: {value!r:.60}")
+    return np.array(arr, dtype=float) if copy else arr.astype(float, copy=False)
+
+
+def float_array(value, label: str, kind: str = "numbers") -> np.ndarray:
+    """``value`` as a float array of any shape (NaN and inf pass), or
+    :class:`InputError` saying ``label`` must be ``kind``: what is not a
+    real number, strings and bools among them."""
+    try:
+        return _floats(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{label} must be {kind}, got {value!r:.80}") from None
+
+
 def real_array(value, label: str) -> np.ndarray:
     """``value`` as a float array of any shape (NaN and inf pass), or
     :class:`InputError` naming ``label``: complex values (numpy would keep
@@ -28,15 +49,15 @@ def real_array(value, label: str) -> np.ndarray:
     if np.iscomplexobj(value):
         raise InputError(f"{label} must be real numbers, got complex values")
     try:
-        return np.asarray(value, dtype=float)
+        return _floats(value)
     except (TypeError, ValueError) as err:
         raise InputError(f"{label} must be arrays of numbers: {err}") from None
 
 
 def finite_number(value, label: str, kind: str = "a number") -> float:
-    """``value`` as a finite float (a bool is refused: it is not a quantity)."""
+    """``value`` as a finite float (a bool or a string is refused: neither is a quantity)."""
     try:
-        if isinstance(value, (bool, np.bool_)):
+        if isinstance(value, (bool, np.bool_, str, bytes)):
             raise TypeError
         number = float(value)
     except (TypeError, ValueError):
@@ -79,7 +100,7 @@ def finite_array(value, shape: tuple[int, ...], label: str) -> np.ndarray:
     try:
         if value is None:
             raise TypeError
-        arr = np.array(value, dtype=float)
+        arr = _floats(value, copy=True)
     except (TypeError, ValueError):
         raise InputError(f"{label} must be numbers of shape {shape}, got {value!r}") from None
     if arr.shape != tuple(shape):
@@ -109,7 +130,7 @@ def check_vector(x, size: int, label: str, hint: str = "") -> np.ndarray:
     if x is None or np.iscomplexobj(x):
         raise InputError(f"{label} must be a vector of {size} real numbers, got {x!r}")
     try:
-        arr = np.asarray(x, dtype=float)
+        arr = _floats(x)
     except (TypeError, ValueError):
         raise InputError(f"{label} must be a vector of {size} numbers, got {x!r}") from None
     if arr.ndim == 0 and size == 1:

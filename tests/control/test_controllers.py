@@ -61,7 +61,9 @@ def test_reference_of_wrong_size_is_refused(acrobot):
 
 
 @pytest.mark.parametrize("q, message", [([1j, 0.0], "real numbers, got complex"),
-                                        (["a", "b"], "arrays of numbers: could not convert string")])
+                                        (["a", "b"], "arrays of numbers: not real numbers"),
+                                        (["0.5", "1"], "arrays of numbers: not real numbers"),
+                                        ([True, False], "arrays of numbers: not real numbers")])
 def test_public_calls_on_states_refuse_what_is_not_real_numbers(acrobot, q, message):
     for call in (ua.LQR(acrobot).cost_to_go, lambda q, v: ua.ArctanReference(acrobot, alpha=1.0)(0.0, q, v)):
         with pytest.raises(ua.InputError, match=message):
@@ -189,6 +191,9 @@ def test_torque_limit_saturates_and_is_reported(acrobot):
     assert ctrl.peak_demand[0] > 2.0
     with pytest.raises(ua.InputError, match="torque_limit must be positive"):
         ua.CollocatedPFL(acrobot, torque_limit=0.0)
+    for settings in ({"torque_limit": "5"}, {"torque_limit": [True]}, {"kp": True}, {"kd": "1"}):
+        with pytest.raises(ua.InputError, match=f"{next(iter(settings))} must be a number or a vector of numbers"):
+            ua.CollocatedPFL(acrobot, **settings)
 
 
 def test_supervisor_reports_the_peak_demand_of_its_phases(acrobot):

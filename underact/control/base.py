@@ -8,7 +8,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 import pinocchio as pin
 
-from .._checks import finite_number, real_array
+from .._checks import finite_number, float_array, real_array
 from .._kernels.saturation import saturate_in_place
 from ..exceptions import InputError, SimulationError
 from ..model.system import System, check_system
@@ -380,7 +380,7 @@ class ModelBasedController(Controller):
 
 def as_gain(value, size: int, label: str) -> np.ndarray:
     """A diagonal gain as a vector of ``size`` non-negative entries."""
-    arr = _numbers(value, label)
+    arr = float_array(value, label, "a number or a vector of numbers")
     if arr.ndim == 0:
         arr = np.full(size, float(arr))
     if arr.shape != (size,):
@@ -394,7 +394,7 @@ def as_torque_limit(value, system: System) -> np.ndarray | None:
     """``None``, or a positive limit per active joint (N m, or N)."""
     if value is None:
         return None
-    arr = _numbers(value, "torque_limit")
+    arr = float_array(value, "torque_limit", "a number or a vector of numbers")
     if arr.ndim == 0:
         arr = np.full(system.n_active, float(arr))
     if arr.shape != (system.n_active,):
@@ -405,13 +405,6 @@ def as_torque_limit(value, system: System) -> np.ndarray | None:
     if not np.all(arr > 0):
         raise InputError(f"torque_limit must be positive, got {arr.tolist()}")
     return arr
-
-
-def _numbers(value, label: str) -> np.ndarray:
-    try:
-        return np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{label} must be a number or a vector of numbers, got {value!r}") from None
 
 
 def angle_flags(system: System, index: np.ndarray) -> np.ndarray:
