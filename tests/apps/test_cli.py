@@ -33,6 +33,24 @@ def test_usage_error_exits_2():
     assert done.returncode == 2 and "URDF" in done.stderr
 
 
+@pytest.mark.parametrize("command, message", [
+    (["swingup", "acrobot", "--duration", "nan"], "argument --duration: must be finite, got 'nan'"),
+    (["swingup", "acrobot", "--dt", "-1"], "argument --dt: must be positive, got '-1'"),
+    (["swingup", "acrobot", "--torque-limit", "0"], "argument --torque-limit: must be positive"),
+    (["swingup", "acrobot", "--offset", "1e999"], "argument --offset: must be finite"),
+    (["info", "acrobot", "--gravity", "g"], "argument --gravity: must be a number, got 'g'"),
+    (["tune", "acrobot", "--budget", "2.5"], "argument --budget: must be a positive integer, got '2.5'"),
+    (["robustness", "acrobot", "--repeats", "0"], "argument --repeats: must be a positive integer"),
+    (["robustness", "acrobot", "--workers", "-2"], "argument --workers: must be a positive integer"),
+])
+def test_a_bad_option_value_is_a_usage_error_naming_the_option(command, message, capsys):
+    from underact.apps.cli import main
+
+    with pytest.raises(SystemExit) as done:
+        main(command)
+    assert done.value.code == 2 and message in capsys.readouterr().err
+
+
 def test_missing_file_is_an_error_on_stderr(tmp_path):
     done = underact("info", tmp_path / "none.urdf")
     assert done.returncode == 1 and done.stdout == ""

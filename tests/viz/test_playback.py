@@ -645,9 +645,10 @@ def test_bad_times_are_refused(acrobot, tmp_path):
 
 def test_cli_play_refuses_a_bad_speed_before_starting_a_viewer(acrobot, tmp_path, capsys):
     saved = swing(acrobot, [1.0, 0.0], duration=0.1).save(tmp_path / "run.csv")
-    assert main(["play", str(saved), str(ACROBOT), "--speed", "0"]) == 1
+    with pytest.raises(SystemExit) as done:
+        main(["play", str(saved), str(ACROBOT), "--speed", "0"])
     err = capsys.readouterr().err
-    assert "--speed must be positive" in err and "meshcat URL" not in err
+    assert done.value.code == 2 and "argument --speed: must be positive" in err and "meshcat URL" not in err
 
 
 def test_plot_arguments_are_checked(acrobot, tmp_path):

@@ -4,13 +4,15 @@ Subcommands: ``info`` (joints and the strong inertial coupling report),
 ``swingup`` (simulate a swing-up, print the result, write a plot, a CSV or an
 HTML playback), ``play`` (replay a saved trajectory), ``bench`` (controller
 timing), ``paper`` (the paper's Figures 4-9), ``robustness`` and ``tune``.
-Errors go to stderr with exit code 1 (2 for a bad command line, 3 when a
-swing-up does not end balanced, 130 when interrupted).
+Errors go to stderr with exit code 1 (2 for a bad command line or option
+value, named before anything runs; 3 when a swing-up does not end balanced,
+130 when interrupted).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 import warnings
@@ -20,7 +22,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .._checks import positive_number
 from .._files import FIGURE_SUFFIXES, PAGE_SUFFIXES, TRAJECTORY_SUFFIXES, output_path, safe_name
 from ..control.swing_up import FALLBACKS, TRACKERS
 from ..exceptions import InputError, MeshWarning, UnderactError, UnderactWarning
@@ -60,13 +61,13 @@ def build_parser() -> argparse.ArgumentParser:
     swing.add_argument("--planning", choices=PLANNING_METHODS, default=None,
                        help="for --method optimized without --plan: evaluate the planner's intervals in CasADi's "
                        "interpreter, or compile them to C (cached; needs a C compiler) (default: interpreted)")
-    swing.add_argument("--duration", type=float, default=20.0, help="simulated seconds (default: 20)")
-    swing.add_argument("--dt", type=float, default=None,
+    swing.add_argument("--duration", type=_positive, default=20.0, help="simulated seconds (default: 20)")
+    swing.add_argument("--dt", type=_positive, default=None,
                        help="integration step in s (default: 0.001; for --method optimized, the plan's step, "
                        "which its PFL trackers need to reproduce it)")
-    swing.add_argument("--torque-limit", type=float, default=None, metavar="TAU",
+    swing.add_argument("--torque-limit", type=_positive, default=None, metavar="TAU",
                        help="saturate every active joint at TAU N m (default: none)")
-    swing.add_argument("--offset", type=float, default=0.0, metavar="RAD",
+    swing.add_argument("--offset", type=_finite, default=0.0, metavar="RAD",
                        help="start this far from hanging rest in every joint (default: 0)")
     swing.add_argument("--csv", metavar="PATH", help="write the trajectory as CSV")
     swing.add_argument("--plot", metavar="PATH", help="write a time-history figure (.png/.svg/.pdf)")
@@ -79,7 +80,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model_arguments(replay)
     replay.add_argument("--html", metavar="PATH",
                         help="only write a self-contained animation (.html) instead of playing live")
-    replay.add_argument("--speed", type=float, default=1.0, help="playback rate (default: 1, real time)")
+    replay.add_argument("--speed", type=_positive, default=1.0, help="playback rate (default: 1, real time)")
     replay.add_argument("--loop", action="store_true", help="repeat until Ctrl-C")
     replay.set_defaults(run=run_play)
 
@@ -98,14 +99,14 @@ def build_parser() -> argparse.ArgumentParser:
     robust = sub.add_parser("robustness", help="success rate under model mismatch, friction, noise, lag, delay, pulses")
     _add_scale_out_arguments(robust)
     robust.add_argument("--effects", nargs="+", metavar="EFFECT", help="only these effects (default: all)")
-    robust.add_argument("--repeats", type=int, default=2, help="seeds per size of a random effect (default: 2)")
+    robust.add_argument("--repeats", type=_count, default=2, help="seeds per size of a random effect (default: 2)")
     robust.add_argument("--out", metavar="DIR", help="folder for robustness.json, robustness.png and the "
                         "runs.jsonl journal (default: robustness-<robot>)")
     robust.set_defaults(run=run_robustness)
 
     tuner = sub.add_parser("tune", help="tune swing-up and balance gains under a torque limit")
     _add_scale_out_arguments(tuner)
-    tuner.add_argument("--budget", type=int, default=40, help="cost evaluations (default: 40)")
+    tuner.add_argument("--budget", type=_count, default=40, help="cost evaluations (default: 40)")
     tuner.add_argument("--out", metavar="PATH", default="gains.json", help="tuned gains (default: gains.json); "
                        "PATH.jsonl journals the evaluations")
     tuner.set_defaults(run=run_tune)
@@ -128,6 +129,35 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# Option types: argparse reports their errors as a usage error naming the
+# option (exit 2), before anything runs.
+def _finite(text: str) -> float:
+    try:
+        number = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not math.isfinite(number):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return number
+
+
+def _positive(text: str) -> float:
+    number = _finite(text)
+    if not number > 0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {text!r}")
+    return number
+
+
+def _count(text: str) -> int:
+    try:
+        number = int(text)
+    except ValueError:
+        number = 0
+    if number < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return number
+
+
 def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("urdf", metavar="URDF",
                         help="URDF file (active joints from <transmission>) or a bundled model's name: "
@@ -136,7 +166,7 @@ def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--active", nargs="+", metavar="JOINT", help="override: the active joints")
     parser.add_argument("--package-dir", action="append", default=[], metavar="DIR",
                         help="folder to resolve package:// paths (repeatable)")
-    parser.add_argument("--gravity", type=float, default=9.81, help="m/s^2 along -z (default: 9.81)")
+    parser.add_argument("--gravity", type=_finite, default=9.81, help="m/s^2 along -z (default: 9.81)")
 
 
 def _load(args):
@@ -342,7 +372,6 @@ def run_play(args) -> int:
     from ..viz.playback import export_html, play
 
     _check_outputs(args)
-    positive_number(args.speed, "--speed")  # before the banner below
     if args.html and args.speed != 1.0:
         raise InputError("--speed: only for live playback (an HTML page plays in real time)")
     system = _load(args)
@@ -370,15 +399,15 @@ def _add_scale_out_arguments(parser: argparse.ArgumentParser) -> None:
     _add_model_arguments(parser)
     parser.add_argument("--method", choices=("collocated", "noncollocated", "energy"), default="collocated",
                         help="swing-up method (default: collocated)")
-    parser.add_argument("--torque-limit", type=float, default=None, metavar="TAU",
+    parser.add_argument("--torque-limit", type=_positive, default=None, metavar="TAU",
                         help="saturate every active joint at TAU N m (default: none)")
     parser.add_argument("--gains", metavar="PATH", help="start from gains saved by 'underact tune'")
-    parser.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run (default: 20)")
+    parser.add_argument("--duration", type=_positive, default=20.0, help="simulated seconds per run (default: 20)")
     _add_executor_arguments(parser)
 
 
 def _add_executor_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: one per core)")
+    parser.add_argument("--workers", type=_count, metavar="N", help="local worker processes (default: one per core)")
     parser.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster, e.g. tcp://host:8786")
 
 
