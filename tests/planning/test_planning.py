@@ -153,6 +153,23 @@ def test_an_impossible_limit_is_refused_by_name(realaigym_acrobot):
         ua.plan_swing_up(pendubot, torque_limit=1e-3, goal=[np.pi / 2, -np.pi / 2])
 
 
+def test_a_solve_that_gives_values_that_are_not_finite_is_a_failed_solve(realaigym_acrobot, monkeypatch):
+    """IPOPT has not been seen to return nan, but if it did, the search reads
+    it as a failed solve (the next horizon is tried), not as a bad plan."""
+    from underact.planning.optimizer import _Problem
+
+    honest = _Problem._samples
+
+    def nan_in_q(self, X, U):
+        t, q, v, tau = honest(self, X, U)
+        q[3, 0] = np.nan
+        return t, q, v, tau
+
+    monkeypatch.setattr(_Problem, "_samples", nan_in_q)
+    with pytest.raises(ua.TorqueLimitError, match=r"no swing-up in 0.3 s within .*with values that are not finite"):
+        ua.plan_swing_up(realaigym_acrobot, duration=0.3)
+
+
 def test_without_a_limit_the_urdfs_effort_is_used_or_one_is_asked_for(realaigym_acrobot):
     with pytest.raises(ua.InputError, match="give torque_limit"):
         ua.plan_swing_up(ua.load(URDF / "acrobot.urdf", gravity=9.8))

@@ -24,6 +24,7 @@ from __future__ import annotations
 import tempfile
 import time
 from dataclasses import dataclass, fields
+from typing import NamedTuple
 
 import numpy as np
 
@@ -46,6 +47,14 @@ __all__ = ["PlanWeights", "plan_swing_up"]
 HORIZONS = (1.45, 1.75, 2.1, 2.5, 3.0, 3.6, 4.3, 5.2, 6.2)
 #: IPOPT iterations: from the plain guess, and warm-started.
 COLD_ITERATIONS, WARM_ITERATIONS = 150, 100
+
+
+class Unsolved(NamedTuple):
+    """An IPOPT run that gave no plan, which the searches read as a failed
+    :class:`SwingUpPlan`."""
+
+    status: str
+    success: bool = False
 
 
 @dataclass(frozen=True)
@@ -248,8 +257,10 @@ class _Problem:
         except RuntimeError as err:
             raise _compile_error(system, err) from None
 
-    def solve(self, duration: float, warm: SwingUpPlan | None) -> SwingUpPlan:
-        """The plan over ``duration`` (rounded to whole nodes), warm-started from ``warm``."""
+    def solve(self, duration: float, warm: SwingUpPlan | None) -> SwingUpPlan | Unsolved:
+        """The plan over ``duration`` (rounded to whole nodes), warm-started
+        from ``warm``; :class:`Unsolved` when IPOPT's values are not finite
+        (no plan can hold them)."""
         iterations = COLD_ITERATIONS if warm is None else WARM_ITERATIONS
         import casadi as ca
 
@@ -288,6 +299,8 @@ class _Problem:
         X_opt = w[:2 * n * (N + 1)].reshape((2 * n, N + 1), order="F")
         U_opt = w[2 * n * (N + 1):].reshape((m, N + 1), order="F")
         t, q, v, tau = self._samples(X_opt, U_opt)
+        if not all(np.isfinite(part).all() for part in (q, v, tau, solution["f"])):
+            return Unsolved(f"{stats['return_status']}, with values that are not finite")
         values = ca.Function("costs", [variables], list(costs.values()))(w)
         return SwingUpPlan(t, q, v, tau, system.joint_names, system.active_joints, self.dt, node_dt,
                            bool(stats["success"]), str(stats["return_status"]), float(solution["f"]),
