@@ -29,7 +29,10 @@ def _floats(value, copy: bool = False) -> np.ndarray:
     if arr.dtype.kind in "bcUSV" or (arr.dtype.kind == "O" and any(
             isinstance(x, (str, bytes, bool, np.bool_, complex)) for x in arr.flat)):
         raise TypeError(f"not real numbers: {value!r:.60}")
-    return np.array(arr, dtype=float) if copy else arr.astype(float, copy=False)
+    # asarray, not astype or array: it alone swaps an unpickled array's equal
+    # float64 dtype for numpy's own, which the compiled kernels' checks expect
+    floats = np.asarray(arr, dtype=float)
+    return floats.copy() if copy else floats
 
 
 def float_array(value, label: str, kind: str = "numbers") -> np.ndarray:

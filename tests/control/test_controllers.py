@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pytest
 
@@ -72,6 +74,17 @@ def test_public_calls_on_states_refuse_what_is_not_real_numbers(acrobot, q, mess
         acrobot.outside_position_limits(np.zeros(3))
     with pytest.raises(ua.InputError, match=message):
         acrobot.outside_position_limits(q)
+
+
+def test_a_state_unpickled_in_a_worker_is_a_state(acrobot):
+    """An unpickled float64 array carries an equal but distinct dtype object,
+    which the fast paths' identity test sends through the full check."""
+    q, v = (pickle.loads(pickle.dumps(np.array(x))) for x in ([-1.5, 0.2], [0.1, 0.0]))
+    assert q.dtype is not np.dtype(float)
+    recipe = ua.swing_up(acrobot)
+    np.testing.assert_array_equal(recipe(0.0, q, v), recipe(0.0, q.copy(), v.copy()))
+    checked = acrobot.check_state(q, v)
+    assert all(x.dtype is np.dtype(float) for x in checked)
 
 
 def test_parts_built_for_another_robot_are_refused(acrobot, pendubot):
