@@ -299,11 +299,12 @@ class _Problem:
         X_opt = w[:2 * n * (N + 1)].reshape((2 * n, N + 1), order="F")
         U_opt = w[2 * n * (N + 1):].reshape((m, N + 1), order="F")
         t, q, v, tau = self._samples(X_opt, U_opt)
-        if not all(np.isfinite(part).all() for part in (q, v, tau, solution["f"])):
+        cost = float(solution["f"])
+        if not (np.isfinite(cost) and all(np.isfinite(part).all() for part in (q, v, tau))):
             return Unsolved(f"{stats['return_status']}, with values that are not finite")
         values = ca.Function("costs", [variables], list(costs.values()))(w)
         return SwingUpPlan(t, q, v, tau, system.joint_names, system.active_joints, self.dt, node_dt,
-                           bool(stats["success"]), str(stats["return_status"]), float(solution["f"]),
+                           bool(stats["success"]), str(stats["return_status"]), cost,
                            {name: float(value) for name, value in zip(costs, values)}, int(stats["iter_count"]),
                            solve_time)
 
