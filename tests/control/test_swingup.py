@@ -67,6 +67,22 @@ def test_small_acrobot_scales(small_acrobot):
     assert M[1, 1] == pytest.approx(0.5 * 0.3**2 / 3)  # rod about its end
 
 
+def test_a_heavy_fixed_base_changes_no_scale_and_no_gain(acrobot, tmp_path):
+    """A 20 kg base link, welded to the world, never moves: the torque scale
+    and the LQR it sets are the robot's own."""
+    from underact.model.scales import torque_scale
+
+    text = (URDF / "acrobot.urdf").read_text()
+    heavy = text.replace('<link name="base"/>', '<link name="base"><inertial><mass value="20"/>'
+                         '<inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>')
+    assert heavy != text
+    (tmp_path / "heavy.urdf").write_text(heavy)
+    based = ua.load(tmp_path / "heavy.urdf", gravity=acrobot.gravity)
+    assert based.model.inertias[0].mass == pytest.approx(20.0)
+    assert torque_scale(based) == pytest.approx(torque_scale(acrobot))
+    np.testing.assert_allclose(ua.LQR(based).K, ua.LQR(acrobot).K, rtol=1e-9)
+
+
 def test_collocated_law_nudges_itself_from_exact_rest(acrobot):
     """At exact hanging rest the locked velocity is zero: without the nudge
     the law would command nothing, forever; with it, it strokes at once."""

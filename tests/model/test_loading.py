@@ -437,4 +437,4 @@ def test_without_gravity_no_configuration_is_upright(tmp_path, capsys):
     from underact.model.scales import characteristic_length, torque_scale
 
     assert characteristic_length(weightless) == 1.0
-    assert torque_scale(weightless) == pytest.approx(sum(inertia.mass for inertia in weightless.model.inertias))
+    assert torque_scale(weightless) == pytest.approx(sum(inertia.mass for inertia in weightless.model.inertias[1:]))

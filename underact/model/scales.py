@@ -38,7 +38,9 @@ def natural_frequency(system: System) -> float:
 
 
 def torque_scale(system: System) -> float:
-    """M g L in N m: the gravity torque of the whole body at its COM radius."""
-    mass = sum(inertia.mass for inertia in system.model.inertias)
+    """M g L in N m: the gravity torque of the moving bodies at their COM
+    radius (links welded to the world, Pinocchio's ``inertias[0]``, never
+    move, and Pinocchio's centre of mass leaves them out too)."""
+    mass = sum(inertia.mass for inertia in system.model.inertias[1:])
     g = system.gravity if system.gravity > 0 else 1.0
     return float(mass * g * characteristic_length(system))
