@@ -16,6 +16,28 @@ TABLE1 = dict(m1=1.0, m2=1.0, l1=1.0, l2=1.0, lc1=0.5, lc2=0.5, I1=0.2, I2=1.0, 
 SMALL = dict(lengths=(0.2, 0.3), masses=(0.5, 0.5))
 
 
+#: A cart on a rail (prismatic, within +-2 m) carrying a passive pole (continuous).
+CART_POLE = """<?xml version="1.0"?>
+<robot name="cartpole">
+  <link name="world"/>
+  <link name="cart">
+    <inertial><mass value="1.0"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <link name="pole">
+    <inertial><origin xyz="0 0 0.5"/><mass value="0.1"/>
+      <inertia ixx="0.0083" iyy="0.0083" izz="1e-5" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <joint name="slider" type="prismatic">
+    <parent link="world"/><child link="cart"/><axis xyz="1 0 0"/>
+    <limit lower="-2" upper="2" effort="20" velocity="10"/>
+  </joint>
+  <joint name="pole_joint" type="continuous">
+    <parent link="cart"/><child link="pole"/><axis xyz="0 1 0"/>
+  </joint>
+</robot>
+"""
+
+
 def small_acrobot_urdf(path, lengths=SMALL["lengths"], masses=SMALL["masses"]):
     """urdf/acrobot.urdf with rod links of the given lengths and masses:
     COM at mid-link, inertia m l^2 / 12 about it, elbow at the end of link 1."""

@@ -25,7 +25,7 @@ import umsgpack
 from PIL import Image
 
 import underact as ua
-from support import URDF
+from support import CART_POLE, URDF
 from underact.apps.cli import main
 from underact.exceptions import InputError
 from underact.viz import playback
@@ -649,6 +649,23 @@ def test_cli_play_refuses_a_bad_speed_before_starting_a_viewer(acrobot, tmp_path
         main(["play", str(saved), str(ACROBOT), "--speed", "0"])
     err = capsys.readouterr().err
     assert done.value.code == 2 and "argument --speed: must be positive" in err and "meshcat URL" not in err
+
+
+def test_the_units_shown_follow_the_joint_kinds(acrobot, tmp_path, capsys):
+    """A cart-pole's cart is in m, m/s and N; mixed joints say both."""
+    from underact.viz.plots import plot_time_history
+
+    (tmp_path / "cartpole.urdf").write_text(CART_POLE)
+    cartpole = ua.load(tmp_path / "cartpole.urdf", passive=["pole_joint"])
+    run = ua.simulate(cartpole, ua.LQR(cartpole), cartpole.upright_configuration(), np.zeros(2), duration=0.05)
+    labels = [axes.get_ylabel() for axes in plot_time_history(run, cartpole).axes]
+    assert labels == ["position [rad or m]", "velocity [rad/s or m/s]", "force [N]"]
+    labels = [axes.get_ylabel() for axes in plot_time_history(swing(acrobot, [1.0, 0.0], 0.05), acrobot).axes]
+    assert labels == ["angle [rad]", "velocity [rad/s]", "torque [N m]"]
+    assert main(["swingup", str(tmp_path / "cartpole.urdf"), "--passive", "pole_joint", "--duration", "0.1"]) == 3
+    out = capsys.readouterr().out
+    assert re.search(r"peak torque: +\[[-0-9.e]+\] N\n", out)
+    assert re.search(r"final error: +[-0-9.e]+ rad or m \(largest over the whole run\)", out)
 
 
 def test_plot_arguments_are_checked(acrobot, tmp_path):

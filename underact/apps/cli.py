@@ -25,6 +25,7 @@ import numpy as np
 from .._files import FIGURE_SUFFIXES, PAGE_SUFFIXES, TRAJECTORY_SUFFIXES, output_path, safe_name
 from ..control.swing_up import FALLBACKS, TRACKERS
 from ..exceptions import InputError, MeshWarning, UnderactError, UnderactWarning
+from ..model.joints import units
 from ..planning.jit import METHODS as PLANNING_METHODS
 
 __all__ = ["main", "build_parser"]
@@ -250,9 +251,12 @@ def run_swingup(args) -> int:
     if args.recovery:
         lost = controller.lost_at
         print(f"plan given up:   {'never' if lost is None else f'at {lost:.3f} s, {args.recovery} swing-up after'}")
-    print(f"peak torque:     {np.round(result.peak_torque, 3).tolist()} N m")
+    effort = units([system.joints[i] for i in system.active_index], "N m", "N")
+    print(f"peak torque:     {np.round(result.peak_torque, 3).tolist()} {effort}")
     short = trajectory.duration < BALANCE_HOLD  # too short to count, whatever it did
-    print(f"final error:     {result.final_error:.4g} rad" + (" (over the whole run)" if short else ""))
+    over = "the whole run" if short else f"the last {BALANCE_HOLD:g} s"
+    print(f"final error:     {result.final_error:.4g} {units(system.joints, 'rad', 'm')} "
+          f"(largest over {over})")
     if result.outside_limits:
         print(f"joint limits:    left by {', '.join(result.outside_limits)} (the simulation has no joint stops)")
     print(f"balanced:        {'yes' if result.success else 'no'}"

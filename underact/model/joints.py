@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -9,7 +10,7 @@ import pinocchio as pin
 
 from ..exceptions import ModelError
 
-__all__ = ["JointInfo", "joint_kinds", "joint_info", "link_name"]
+__all__ = ["JointInfo", "joint_kinds", "joint_info", "link_name", "units"]
 
 _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 _CONTINUOUS = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ", "JointModelRevoluteUnboundedUnaligned"}
@@ -50,6 +51,14 @@ class JointInfo:
     def is_angle(self) -> bool:
         """True for revolute and continuous joints (coordinates in radians)."""
         return self.kind != "prismatic"
+
+
+def units(joints: Sequence[JointInfo], angular: str, linear: str) -> str:
+    """The unit of a quantity of ``joints``: ``angular`` when all are
+    revolute or continuous (or none is given), ``linear`` when all are
+    prismatic, else both ("rad or m")."""
+    kinds = {joint.is_angle for joint in joints}
+    return angular if kinds <= {True} else linear if kinds == {False} else f"{angular} or {linear}"
 
 
 def joint_kinds(model: pin.Model, source: str) -> list[str]:

@@ -16,6 +16,7 @@ from matplotlib.figure import Figure  # noqa: E402
 from .._checks import positive_number  # noqa: E402
 from .._files import FIGURE_SUFFIXES, atomic_write, output_path  # noqa: E402
 from ..exceptions import InputError  # noqa: E402
+from ..model.joints import units  # noqa: E402
 from ..model.system import check_system  # noqa: E402
 from ..simulation.trajectory import Trajectory  # noqa: E402
 
@@ -46,7 +47,9 @@ def plot_time_history(trajectory: Trajectory, system=None, title: str | None = N
     Returns
     -------
     matplotlib.figure.Figure
-        Three panels: angles (rad), velocities (rad/s), torques (N m).
+        Three panels: angles (rad), velocities (rad/s), torques (N m);
+        positions in m, velocities in m/s and forces in N for the
+        prismatic joints of a given ``system``.
 
     Raises
     ------
@@ -68,9 +71,12 @@ def plot_time_history(trajectory: Trajectory, system=None, title: str | None = N
         axes[1].plot(t, trajectory.v[:, i], style, label=label)
     for i, name in enumerate(trajectory.active_joints):
         axes[2].plot(t, trajectory.tau[:, i], label=name)
-    axes[0].set_ylabel("angle [rad]")
-    axes[1].set_ylabel("velocity [rad/s]")
-    axes[2].set_ylabel("torque [N m]")
+    joints = system.joints if system is not None else ()
+    active = [system.joints[i] for i in system.active_index] if system is not None else ()
+    position, effort = units(joints, "rad", "m"), units(active, "N m", "N")
+    axes[0].set_ylabel(f"{'angle' if position == 'rad' else 'position'} [{position}]")
+    axes[1].set_ylabel(f"velocity [{units(joints, 'rad/s', 'm/s')}]")
+    axes[2].set_ylabel(f"{'torque' if effort == 'N m' else 'force' if effort == 'N' else 'torque or force'} [{effort}]")
     axes[2].set_xlabel("time [s]")
     for ax in axes:
         _shade_modes(ax, trajectory)
