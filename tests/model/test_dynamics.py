@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import underact as ua
-from support import TABLE1, URDF
+from support import CART_POLE, TABLE1, URDF
 
 
 def paper_acrobot_terms(q, v, p=TABLE1):
@@ -167,6 +167,49 @@ def test_an_extremum_at_a_joint_limit_stays_at_the_limit(tmp_path):
         np.testing.assert_allclose(q, [shoulder, 0.5], atol=1e-9)
         phi = system.dynamics(q, [0.0, 0.0]).phi
         assert abs(phi[0]) < 1e-9 and abs(phi[1]) > 1.0  # the stop holds the elbow against gravity
+
+
+def test_a_joint_gravity_does_no_work_along_rests_at_zero_upright_and_hanging(tmp_path):
+    """A cart-pole's rail and a Furuta-like vertical shoulder: the potential
+    does not depend on them, so the search left them anywhere (the cart at
+    -1.84 m, next to its stop); they are now at 0, and both are equilibria."""
+    (tmp_path / "cartpole.urdf").write_text(CART_POLE)
+    cartpole = ua.load(tmp_path / "cartpole.urdf", passive=["pole_joint"])
+    text = (URDF / "acrobot.urdf").read_text().replace('<axis xyz="0 -1 0"/>', '<axis xyz="0 0 1"/>', 1)
+    (tmp_path / "furuta.urdf").write_text(text)
+    furuta = ua.load(tmp_path / "furuta.urdf")
+    for system, free in ((cartpole, "slider"), (furuta, "shoulder")):
+        assert system.gravity_free_joints() == (free,)
+        for q in (system.upright_configuration(), system.hanging_configuration()):
+            assert q[0] == 0.0
+            np.testing.assert_allclose(system.dynamics(q, [0.0, 0.0]).phi, 0.0, atol=1e-9)
+        assert system.potential_energy(system.upright_configuration()) > system.potential_energy(
+            system.hanging_configuration()) + 0.1
+
+
+def test_no_upright_is_found_where_gravity_does_no_work_or_never_stops(tmp_path, capsys):
+    """Every axis along gravity: no configuration is singled out. A vertical
+    rail without limits: the energy has no extremum (the search ran to
+    3.5e61 m)."""
+    from underact.apps.cli import main
+
+    text = (URDF / "acrobot.urdf").read_text().replace('<axis xyz="0 -1 0"/>', '<axis xyz="0 0 1"/>')
+    (tmp_path / "flat.urdf").write_text(text)
+    flat = ua.load(tmp_path / "flat.urdf")
+    assert flat.gravity_free_joints() == ("shoulder", "elbow")
+    with pytest.raises(ua.ModelError, match="gravity does no work along any joint"):
+        flat.upright_configuration()
+    assert main(["info", str(tmp_path / "flat.urdf")]) == 0
+    assert "upright configuration: none (gravity does no work along any joint" in capsys.readouterr().out
+    rail = CART_POLE.replace('<axis xyz="1 0 0"/>\n    <limit lower="-2" upper="2" effort="20" velocity="10"/>',
+                             '<axis xyz="0 0 1"/><limit effort="20" velocity="10"/>')  # 0..0: none
+    assert rail != CART_POLE
+    (tmp_path / "rail.urdf").write_text(rail)
+    lift = ua.load(tmp_path / "rail.urdf", passive=["pole_joint"])
+    for find, word in ((lift.upright_configuration, "maximum"), (lift.hanging_configuration, "minimum")):
+        with pytest.raises(ua.ModelError, match=f"rail.urdf: the potential energy has no {word}: .* prismatic "
+                                                "joint 'slider', which gravity acts on and which has no position"):
+            find()
 
 
 def test_gravity_setting_scales_phi(rng):

@@ -192,10 +192,17 @@ def run_info(args) -> int:
     for row in rows:
         print("  ".join(cell.ljust(width) for cell, width in zip(row, widths)).rstrip())
     print(inertial_coupling(system))
+    free = system.gravity_free_joints()
     if system.gravity <= 0:
         print("upright configuration: none (without gravity every configuration is an equilibrium)")
+    elif len(free) == system.n:
+        print("upright configuration: none (gravity does no work along any joint: every configuration is an "
+              "equilibrium)")
     else:
         print(f"upright configuration: {np.round(system.upright_configuration(), 6).tolist()}")
+        if free:
+            print(f"gravity-free joints:   {', '.join(free)} (gravity does no work along them: at 0, or the limit "
+                  "nearest it, upright and hanging)")
     return 0
 
 

@@ -8,22 +8,39 @@ import pinocchio as pin
 from ..exceptions import ModelError
 from .coordinates import Coordinates, wrap_angles
 
-__all__ = ["potential_extremum"]
+__all__ = ["potential_extremum", "gravity_free"]
+
+
+def gravity_free(model: pin.Model, data: pin.Data, coordinates: Coordinates,
+                 starts: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """Which coordinates gravity does no work along (n,) bool: a zero
+    gravity torque phi_i, to rounding, at eight configurations drawn in
+    ``starts`` (lower, upper). A cart's horizontal rail, a Furuta
+    pendulum's vertical arm axis, every joint at g = 0; a joint that
+    gravity acts on has phi_i = 0 only on a set of measure zero."""
+    rng = np.random.default_rng(1)
+    phi = np.array([pin.computeGeneralizedGravity(model, data, coordinates.to_pinocchio(rng.uniform(*starts)))
+                    for _ in range(8)])
+    scale = np.max(np.abs(phi), initial=0.0) if np.all(np.isfinite(phi)) else np.inf
+    return np.all(np.abs(phi) <= 1e-10 * scale, axis=0)
 
 
 def potential_extremum(model: pin.Model, data: pin.Data, coordinates: Coordinates,
                        starts: tuple[np.ndarray, np.ndarray], limits: list[tuple[float | None, float | None]],
-                       angles: np.ndarray, sign: float) -> np.ndarray:
+                       angles: np.ndarray, sign: float, free: np.ndarray) -> np.ndarray:
     """The configuration of least (``sign`` +1) or greatest (-1) potential
     energy: L-BFGS-B from eight starts drawn in ``starts`` (lower, upper),
     within ``limits`` (per coordinate, None for unbounded), then Newton
     steps on phi(q) = 0 over the coordinates off their limits (see
     :func:`_polish`); the coordinates flagged in ``angles`` wrapped to
-    [-pi, pi). ``data`` is the model's workspace (a long chain's costs
-    hundreds of MB: one is reused).
+    [-pi, pi). The potential does not depend on the coordinates flagged
+    ``free`` (:func:`gravity_free`), so any value is an extremum: they are
+    put at 0, or at the limit nearest it. ``data`` is the model's workspace
+    (a long chain's costs hundreds of MB: one is reused).
 
     Raises :class:`ModelError` when no start has a finite potential energy
-    (an overflowing gravity, say)."""
+    (an overflowing gravity, say), or when the energy has no extremum: it
+    falls without bound along a prismatic joint without limits."""
     from scipy.optimize import minimize
 
     rng = np.random.default_rng(0)
@@ -43,8 +60,26 @@ def potential_extremum(model: pin.Model, data: pin.Data, coordinates: Coordinate
         raise ModelError(f"the potential energy is not finite anywhere tried (|g| = "
                          f"{np.max(np.abs(model.gravity.linear)):g} m/s^2 overflows it)")
     best = wrap_angles(_polish(model, data, coordinates, best, limits), angles)
+    _check_bounded(model, data, coordinates, best, limits, angles, sign)
+    for i in np.flatnonzero(free):
+        lower, upper = limits[i]
+        best[i] = min(max(0.0, -np.inf if lower is None else lower), np.inf if upper is None else upper)
     best[np.abs(best) < 1e-9] = 0.0
     return best
+
+
+def _check_bounded(model: pin.Model, data: pin.Data, coordinates: Coordinates, q: np.ndarray,
+                   limits: list[tuple[float | None, float | None]], angles: np.ndarray, sign: float) -> None:
+    """:class:`ModelError` naming a prismatic joint without limits whose
+    gravity force has not vanished at the search's end: along it the
+    energy has no extremum (a vertical rail), and the search ran off."""
+    phi = pin.computeGeneralizedGravity(model, data, coordinates.to_pinocchio(q))
+    force = 1e-6 * max(1.0, sum(inertia.mass for inertia in model.inertias[1:]) * np.linalg.norm(model.gravity.linear))
+    for i, ((lower, upper), angle) in enumerate(zip(limits, angles)):
+        if not angle and lower is None and upper is None and not abs(phi[i]) <= force:
+            raise ModelError(f"the potential energy has no {'maximum' if sign < 0 else 'minimum'}: it keeps "
+                             f"{'rising' if sign < 0 else 'falling'} along prismatic joint {model.names[i + 1]!r}, "
+                             "which gravity acts on and which has no position limits; give it limits")
 
 
 def _polish(model: pin.Model, data: pin.Data, coordinates: Coordinates, q: np.ndarray,

@@ -27,7 +27,7 @@ from .annotations import declared_active_joints, resolve_partition
 from .coordinates import Coordinates, wrap_angles
 from .discrete import rk4_step_jacobians
 from .dynamics import Blocks, PartitionedDynamics
-from .equilibria import potential_extremum
+from .equilibria import gravity_free, potential_extremum
 from .inertias import check_inertias
 from .joints import joint_info, joint_kinds
 from .resources import default_package_dirs
@@ -178,6 +178,7 @@ class System:
         self._tau_full = np.zeros(self.n)
         self._upright = None if upright is None else self.check_state(upright)[0]
         self._hanging = None if hanging is None else self.check_state(hanging)[0]
+        self._gravity_free = None
 
     @classmethod
     def from_pinocchio(
@@ -763,13 +764,33 @@ class System:
             self._hanging = self._potential_extremum(sign=+1.0)
         return self._hanging.copy()
 
+    def gravity_free_joints(self) -> tuple[str, ...]:
+        """The joints gravity does no work along: the potential energy does
+        not depend on them (a cart's horizontal rail, a Furuta pendulum's
+        vertical arm axis; every joint without gravity). Upright and hanging
+        put them at 0 (or the limit nearest it), since any value is an
+        equilibrium.
+
+        Returns
+        -------
+        tuple of str
+            Joint names, in model order.
+        """
+        if self._gravity_free is None:
+            self._gravity_free = gravity_free(self.model, self.data, self.coordinates, self.sampling_bounds())
+        return tuple(name for name, free in zip(self.joint_names, self._gravity_free) if free)
+
     def _potential_extremum(self, sign: float) -> np.ndarray:
         if not np.any(self.model.gravity.linear):
             raise ModelError(f"{self.source}: without gravity no configuration is upright or hanging (every one "
                              "is an equilibrium); give the goal and the start yourself, or load it with gravity")
+        if len(self.gravity_free_joints()) == self.n:
+            raise ModelError(f"{self.source}: gravity does no work along any joint (every axis is along it), so no "
+                             "configuration is upright or hanging (every one is an equilibrium); give the goal and "
+                             "the start yourself")
         try:
             return potential_extremum(self.model, self.data, self.coordinates, self.sampling_bounds(),
-                                      self.search_bounds(), self.is_angle, sign)
+                                      self.search_bounds(), self.is_angle, sign, self._gravity_free)
         except ModelError as err:
             raise ModelError(f"{self.source}: {err}") from None
 
