@@ -28,8 +28,8 @@ from typing import IO
 
 from .exceptions import InputError
 
-__all__ = ["output_path", "atomic_write", "write_json", "check_size", "read_limit", "safe_name", "MAX_READ_BYTES",
-           "TRAJECTORY_SUFFIXES", "FIGURE_SUFFIXES", "PAGE_SUFFIXES"]
+__all__ = ["output_path", "suffix_choices", "atomic_write", "write_json", "check_size", "read_limit", "safe_name",
+           "MAX_READ_BYTES", "TRAJECTORY_SUFFIXES", "FIGURE_SUFFIXES", "PAGE_SUFFIXES"]
 
 #: What each writer writes, here so a command can check an output before it
 #: imports the writer (matplotlib, meshcat): trajectories, figures, pages.
@@ -43,6 +43,11 @@ MAX_READ_BYTES = 256 * 2**20
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)
+
+
+def suffix_choices(suffixes: tuple[str, ...]) -> str:
+    """The suffixes a writer takes, as said to a user: ".png, .svg or .pdf"."""
+    return ", ".join(suffixes[:-1]) + f" or {suffixes[-1]}" if len(suffixes) > 1 else suffixes[0]
 
 
 def output_path(path, suffixes: tuple[str, ...] = (), creates_folders: bool = False) -> Path:
@@ -76,8 +81,7 @@ def output_path(path, suffixes: tuple[str, ...] = (), creates_folders: bool = Fa
     if path.is_dir():
         raise InputError(f"cannot write {path}: it is a folder; name a file in it")
     if suffixes and path.suffix.lower() not in suffixes:
-        choices = ", ".join(suffixes[:-1]) + f" or {suffixes[-1]}" if len(suffixes) > 1 else suffixes[0]
-        raise InputError(f"cannot write {path}: use {choices}")
+        raise InputError(f"cannot write {path}: use {suffix_choices(suffixes)}")
     folder = path.parent
     while creates_folders and not folder.exists() and folder != folder.parent:
         folder = folder.parent

@@ -51,6 +51,23 @@ def test_a_bad_option_value_is_a_usage_error_naming_the_option(command, message,
     assert done.value.code == 2 and message in capsys.readouterr().err
 
 
+def test_a_reader_that_stops_reading_ends_the_command_quietly():
+    """``underact info acrobot | head -1``: 141, as for a command SIGPIPE
+    ends, and no "Broken pipe" error on stderr."""
+    done = subprocess.Popen([sys.executable, "-m", "underact", "info", "acrobot"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    done.stdout.close()  # before the command has imported anything, let alone printed
+    assert done.wait(timeout=600) == 141
+    assert done.stderr.read() == ""
+
+
+def test_a_warning_is_one_line_even_when_its_library_wrote_several():
+    from underact.apps.cli import _warning_line
+
+    said = _warning_line("\ncasadi: a numpy function\n  was called\n", FutureWarning, "casadi.py", 913)
+    assert said == "underact: warning: FutureWarning: casadi: a numpy function was called\n"
+
+
 def test_missing_file_is_an_error_on_stderr(tmp_path):
     done = underact("info", tmp_path / "none.urdf")
     assert done.returncode == 1 and done.stdout == ""
@@ -133,11 +150,12 @@ def test_robustness_checks_every_file_it_will_write_before_the_runs(tmp_path):
     (["--workers", "2", "--journal", "j.jsonl"], "--workers, --journal: only with --robustness"),
     (["--robustness", "--figures", "figs"], "--figures: only without --robustness"),
     (["--robustness", "--json", "out.json", "--journal", "out.json"], "--json and --journal both name"),
-    (["--figures", ""], "--figures: give a folder, not an empty path"),
+    (["--figures", ""], "argument --figures: give a name, not an empty path"),
 ])
 def test_realaigym_refuses_options_that_would_be_ignored_or_clash(tmp_path, options, said):
+    """A bad command line: exit 2, said before anything is written."""
     done = underact("realaigym", "--quick", "--robot", "acrobot", *options, cwd=tmp_path)
-    assert done.returncode == 1 and said in done.stderr
+    assert done.returncode == 2 and said in done.stderr and "underact realaigym: error:" in done.stderr
     assert not list(tmp_path.iterdir())
 
 
@@ -151,19 +169,29 @@ def test_a_swing_up_shorter_than_the_balance_it_must_hold_says_so(tmp_path):
     assert "did not swing up" not in done.stderr and (tmp_path / "run.csv").is_file()
 
 
+def test_a_failed_swing_up_names_the_limit_it_ran_under_the_urdfs_included(capsys):
+    """No --torque-limit: the URDF's <limit effort> (6 N m) applies, and is said."""
+    from underact.apps.cli import main
+
+    assert main(["swingup", "realaigym_acrobot", "--duration", "3.5"]) == 3
+    assert "did not swing up and balance within 3.5 s under the limit [6.0] N m" in capsys.readouterr().err
+    assert main(["swingup", "acrobot", "--duration", "3.5"]) == 3  # no limit in the file, none given
+    assert capsys.readouterr().err.strip().endswith("did not swing up and balance within 3.5 s")
+
+
 def test_an_output_of_an_unknown_kind_is_refused_before_the_run(tmp_path):
     done = underact("swingup", URDF / "acrobot.urdf", "--duration", "100", "--plot", tmp_path / "run.jpg")
-    assert done.returncode == 1 and "use .png, .svg or .pdf" in done.stderr
+    assert done.returncode == 2 and "argument --plot: use .png, .svg or .pdf, got" in done.stderr
     assert "swing-up time" not in done.stdout
 
 
 @pytest.mark.parametrize("outputs, said", [
     (["--csv", "run.npz", "--save-plan", "./run.npz"], "--csv and --save-plan both name {tmp}/run.npz"),
-    (["--csv", ""], "--csv: give a file name, not an empty path"),
+    (["--csv", ""], "argument --csv: give a name, not an empty path"),
 ])
 def test_outputs_that_would_lose_a_file_or_write_none_are_refused_before_the_run(tmp_path, outputs, said):
     done = underact("swingup", "acrobot", "--duration", "100", "--method", "optimized", *outputs, cwd=tmp_path)
-    assert done.returncode == 1 and said.format(tmp=tmp_path) in done.stderr
+    assert done.returncode == 2 and said.format(tmp=tmp_path) in done.stderr
     assert "swing-up time" not in done.stdout and not list(tmp_path.iterdir())
 
 
@@ -198,4 +226,4 @@ def test_an_optimized_swing_up_saves_its_plan_and_a_saved_plan_is_tracked_again(
 ])
 def test_optimized_only_flags_are_refused_elsewhere(arguments, said):
     done = underact("swingup", "realaigym_acrobot", *arguments)
-    assert done.returncode == 1 and said in done.stderr and "Traceback" not in done.stderr
+    assert done.returncode == 2 and said in done.stderr and "Traceback" not in done.stderr

@@ -525,7 +525,7 @@ def test_cli_play_html_writes_the_file_and_exits(acrobot, tmp_path, capsys):
     assert main(["play", str(saved), str(ACROBOT), "--gravity", "9.8", "--html", str(page), "--loop"]) == 0
     (animation,) = [c for c in page_commands(page) if c["type"] == "set_animation"]
     assert animation["options"]["repetitions"] == float("inf")  # --loop reaches the page
-    assert main(["play", str(saved), str(ACROBOT), "--html", str(page), "--speed", "2"]) == 1
+    assert main(["play", str(saved), str(ACROBOT), "--html", str(page), "--speed", "2"]) == 2
     assert "--speed: only for live playback" in capsys.readouterr().err
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import time
 import warnings
@@ -22,15 +23,22 @@ from pathlib import Path
 
 import numpy as np
 
-from .._files import FIGURE_SUFFIXES, PAGE_SUFFIXES, TRAJECTORY_SUFFIXES, output_path, safe_name
+from .._files import FIGURE_SUFFIXES, PAGE_SUFFIXES, TRAJECTORY_SUFFIXES, output_path, safe_name, suffix_choices
 from ..control.swing_up import FALLBACKS, TRACKERS
 from ..exceptions import InputError, MeshWarning, UnderactError, UnderactWarning
+from ..model import models
 from ..model.joints import units
 from ..planning.jit import METHODS as PLANNING_METHODS
 
 __all__ = ["main", "build_parser"]
 
 SWING_UP_METHODS = ("collocated", "noncollocated", "energy", "optimized")
+
+
+class UsageError(InputError):
+    """Options that cannot go together, or an output option's path that the
+    command could not write: a bad command line (exit 2), found before any
+    work."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -52,7 +60,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "passivity outer loop), or a plan optimized and tracked by TVLQR (default: collocated)")
     swing.add_argument("--plan", metavar="PATH", help="for --method optimized: a plan saved by --save-plan "
                        "(default: plan now)")
-    swing.add_argument("--save-plan", metavar="PATH", help="for --method optimized: save the plan (.npz)")
+    swing.add_argument("--save-plan", type=_file(".npz"), metavar="PATH",
+                       help="for --method optimized: save the plan (.npz)")
     swing.add_argument("--tracking", choices=TRACKERS, default=None,
                        help="for --method optimized: follow the plan by time-varying LQR, collocated PFL or "
                        "non-collocated PFL (default: tvlqr)")
@@ -67,19 +76,22 @@ def build_parser() -> argparse.ArgumentParser:
                        help="integration step in s (default: 0.001; for --method optimized, the plan's step, "
                        "which its PFL trackers need to reproduce it)")
     swing.add_argument("--torque-limit", type=_positive, default=None, metavar="TAU",
-                       help="saturate every active joint at TAU N m (default: none)")
+                       help="saturate every active joint at TAU (N m, or N for a prismatic joint; default: the "
+                       "URDF's <limit effort> when it gives one for every active joint, else none)")
     swing.add_argument("--offset", type=_finite, default=0.0, metavar="RAD",
                        help="start this far from hanging rest in every joint (default: 0)")
-    swing.add_argument("--csv", metavar="PATH", help="write the trajectory as CSV")
-    swing.add_argument("--plot", metavar="PATH", help="write a time-history figure (.png/.svg/.pdf)")
-    swing.add_argument("--html", metavar="PATH", help="write a self-contained meshcat animation (.html)")
+    swing.add_argument("--csv", type=_file(*TRAJECTORY_SUFFIXES), metavar="PATH", help="write the trajectory as CSV")
+    swing.add_argument("--plot", type=_file(*FIGURE_SUFFIXES), metavar="PATH",
+                       help="write a time-history figure (.png/.svg/.pdf)")
+    swing.add_argument("--html", type=_file(*PAGE_SUFFIXES), metavar="PATH",
+                       help="write a self-contained meshcat animation (.html)")
     swing.add_argument("--gains", metavar="PATH", help="gains saved by 'underact tune' (JSON)")
     swing.set_defaults(run=run_swingup)
 
     replay = sub.add_parser("play", help="replay a saved trajectory in meshcat, live or as an HTML file")
     replay.add_argument("trajectory", metavar="TRAJ", help="trajectory file (.csv or .npz, e.g. from swingup --csv)")
     _add_model_arguments(replay)
-    replay.add_argument("--html", metavar="PATH",
+    replay.add_argument("--html", type=_file(*PAGE_SUFFIXES), metavar="PATH",
                         help="only write a self-contained animation (.html) instead of playing live")
     replay.add_argument("--speed", type=_positive, default=1.0, help="playback rate (default: 1, real time)")
     replay.add_argument("--loop", action="store_true", help="repeat until Ctrl-C")
@@ -87,11 +99,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="time the controllers, simulation and batched paths")
     bench.add_argument("--quick", action="store_true", help="few repetitions and small batches (seconds, not minutes)")
-    bench.add_argument("--json", metavar="PATH", help="also write the rows and the machine as JSON")
+    bench.add_argument("--json", type=_file(".json"), metavar="PATH",
+                       help="also write the rows and the machine as JSON")
     bench.set_defaults(run=run_bench)
 
     paper = sub.add_parser("paper", help="reproduce the paper's Figures 4-9 and a summary.json")
-    paper.add_argument("--out", required=True, metavar="DIR", help="folder for the figures and summary.json")
+    paper.add_argument("--out", required=True, type=_file(), metavar="DIR",
+                       help="folder for the figures and summary.json")
     paper.add_argument("--quick", action="store_true", help="shorter runs and coarser grids (seconds)")
     paper.add_argument("--format", choices=("png", "svg", "pdf"), default="png", help="figure format (default: png)")
     paper.add_argument("--urdf", metavar="URDF", help="Acrobot model (default: the bundled urdf/acrobot.urdf)")
@@ -101,14 +115,15 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scale_out_arguments(robust)
     robust.add_argument("--effects", nargs="+", metavar="EFFECT", help="only these effects (default: all)")
     robust.add_argument("--repeats", type=_count, default=2, help="seeds per size of a random effect (default: 2)")
-    robust.add_argument("--out", metavar="DIR", help="folder for robustness.json, robustness.png and the "
+    robust.add_argument("--out", type=_file(), metavar="DIR", help="folder for robustness.json, robustness.png and the "
                         "runs.jsonl journal (default: robustness-<robot>)")
     robust.set_defaults(run=run_robustness)
 
     tuner = sub.add_parser("tune", help="tune swing-up and balance gains under a torque limit")
     _add_scale_out_arguments(tuner)
     tuner.add_argument("--budget", type=_count, default=40, help="cost evaluations (default: 40)")
-    tuner.add_argument("--out", metavar="PATH", default="gains.json", help="tuned gains (default: gains.json); "
+    tuner.add_argument("--out", type=_file(".json"), metavar="PATH", default="gains.json",
+                       help="tuned gains (default: gains.json); "
                        "PATH.jsonl journals the evaluations")
     tuner.set_defaults(run=run_tune)
 
@@ -116,14 +131,19 @@ def build_parser() -> argparse.ArgumentParser:
                          "acrobot and pendubot, beside the published entries")
     gym.add_argument("--robot", choices=("acrobot", "pendubot", "both"), default="both",
                      help="which robot (default: both)")
-    gym.add_argument("--methods", nargs="+", metavar="METHOD", help="only these entries (default: all)")
-    gym.add_argument("--quick", action="store_true", help="2 s runs instead of 10 (a smoke test: nothing swings up)")
-    gym.add_argument("--json", metavar="PATH", help="also write the entries as JSON")
-    gym.add_argument("--figures", metavar="DIR", help="write each run's time-history figure into DIR")
+    gym.add_argument("--methods", nargs="+", metavar="ENTRY",
+                     help="only these entries, by their labels in the table; quote a label with spaces, e.g. "
+                     "'energy (collocated)' (default: all)")
+    gym.add_argument("--quick", action="store_true",
+                     help="2 s runs instead of 10 (a smoke test: too short for most entries to swing up; the "
+                     "scores are not the leaderboard's)")
+    gym.add_argument("--json", type=_file(".json"), metavar="PATH", help="also write the entries as JSON")
+    gym.add_argument("--figures", type=_file(), metavar="DIR", help="write each run's time-history figure into DIR")
     gym.add_argument("--robustness", action="store_true",
                      help="run the robustness leaderboard's protocol instead (722 runs per robot and entry; "
                           "--quick: 20)")
-    gym.add_argument("--journal", metavar="PATH", help="with --robustness: journal finished runs in PATH (JSON "
+    gym.add_argument("--journal", type=_file(), metavar="PATH",
+                     help="with --robustness: journal finished runs in PATH (JSON "
                      "lines) and resume from it")
     _add_executor_arguments(gym)
     gym.set_defaults(run=run_realaigym)
@@ -149,6 +169,18 @@ def _positive(text: str) -> float:
     return number
 
 
+def _file(*suffixes: str):
+    """The type of an option naming a file to write with one of ``suffixes``
+    (any file, or a folder, when none is given): not an empty path."""
+    def path(text: str) -> str:
+        if not text:
+            raise argparse.ArgumentTypeError("give a name, not an empty path")
+        if suffixes and Path(text).suffix.lower() not in suffixes:
+            raise argparse.ArgumentTypeError(f"use {suffix_choices(suffixes)}, got {text!r}")
+        return text
+    return path
+
+
 def _count(text: str) -> int:
     try:
         number = int(text)
@@ -162,7 +194,7 @@ def _count(text: str) -> int:
 def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("urdf", metavar="URDF",
                         help="URDF file (active joints from <transmission>) or a bundled model's name: "
-                        "acrobot, pendubot, gymnast")
+                        f"{', '.join(models.names())}")
     parser.add_argument("--passive", nargs="+", metavar="JOINT", help="override: the passive joints")
     parser.add_argument("--active", nargs="+", metavar="JOINT", help="override: the active joints")
     parser.add_argument("--package-dir", action="append", default=[], metavar="DIR",
@@ -171,7 +203,6 @@ def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _load(args):
-    from ..model import models
     from ..model.system import load
 
     return load(models.resolve(args.urdf), passive=args.passive, active=args.active,
@@ -213,10 +244,10 @@ def _optimized_arguments(args, system) -> dict:
                                       ("--recovery", args.recovery)) if value]
     if args.method != "optimized":
         if given:
-            raise InputError(f"{', '.join(given)}: only with --method optimized")
+            raise UsageError(f"{', '.join(given)}: only with --method optimized")
         return {}
     if args.plan and args.planning:
-        raise InputError("--planning says how to plan now; --plan gives a plan made already")
+        raise UsageError("--planning says how to plan now; --plan gives a plan made already")
     from ..planning import SwingUpPlan, plan_swing_up
 
     plan = (SwingUpPlan.load(args.plan) if args.plan else
@@ -287,8 +318,9 @@ def run_swingup(args) -> int:
               "that must be balanced for a swing-up to count", file=sys.stderr)
         return 3
     if not result.success:
+        limit = controller.torque_limit  # the option's, or the URDF's
         print(f"underact: {args.urdf}: did not swing up and balance within {args.duration:g} s"
-              + (f" under a {args.torque_limit:g} N m limit" if args.torque_limit else "")
+              + (f" under the limit {limit.tolist()} {effort}" if limit is not None else "")
               + (f" and the position limits of {', '.join(result.outside_limits)}" if result.outside_limits else ""),
               file=sys.stderr)
         return 3
@@ -307,16 +339,12 @@ def _check_outputs(args) -> None:
     files = {}
     for option, suffixes, creates_folders in _OUTPUTS:
         if getattr(args, option, None) is not None:
-            if not getattr(args, option):
-                raise InputError(f"--{option.replace('_', '-')}: give a file name, not an empty path")
             path = output_path(getattr(args, option), suffixes, creates_folders).resolve()
             if path in files:
-                raise InputError(f"--{files[path]} and --{option.replace('_', '-')} both name {path}; "
+                raise UsageError(f"--{files[path]} and --{option.replace('_', '-')} both name {path}; "
                                  "give each output its own file")
             files[path] = option.replace("_", "-")
     if getattr(args, "figures", None) is not None:  # a folder the runs fill, made if missing
-        if not args.figures:
-            raise InputError("--figures: give a folder, not an empty path")
         output_path(Path(args.figures) / "figure.png", (".png",), creates_folders=True)
 
 
@@ -329,14 +357,14 @@ def run_realaigym(args) -> int:
     known = {**METHODS, **ESTIMATED} if args.robustness else METHODS
     unknown = set(args.methods or ()) - set(known)
     if unknown:
-        raise InputError(f"unknown entries {sorted(unknown)}; known: {', '.join(known)}")
+        raise UsageError(f"unknown entries {sorted(unknown)}; known: {', '.join(known)}")
     robots = ("acrobot", "pendubot") if args.robot == "both" else (args.robot,)
     scale_out = [flag for flag, value in (("--workers", args.workers), ("--scheduler", args.scheduler),
                                           ("--journal", args.journal)) if value is not None]
     if scale_out and not args.robustness:
-        raise InputError(f"{', '.join(scale_out)}: only with --robustness")
+        raise UsageError(f"{', '.join(scale_out)}: only with --robustness")
     if args.figures is not None and args.robustness:
-        raise InputError("--figures: only without --robustness (its runs are scored, not drawn)")
+        raise UsageError("--figures: only without --robustness (its runs are scored, not drawn)")
     if args.robustness:
         return _realaigym_robustness(args, robots)
     entries = run_leaderboard(robots, args.methods, duration=2.0 if args.quick else 10.0, figures=args.figures)
@@ -384,7 +412,7 @@ def run_play(args) -> int:
 
     _check_outputs(args)
     if args.html and args.speed != 1.0:
-        raise InputError("--speed: only for live playback (an HTML page plays in real time)")
+        raise UsageError("--speed: only for live playback (an HTML page plays in real time)")
     system = _load(args)
     trajectory = Trajectory.load(args.trajectory)
     if args.html:
@@ -411,7 +439,8 @@ def _add_scale_out_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--method", choices=("collocated", "noncollocated", "energy"), default="collocated",
                         help="swing-up method (default: collocated)")
     parser.add_argument("--torque-limit", type=_positive, default=None, metavar="TAU",
-                        help="saturate every active joint at TAU N m (default: none)")
+                        help="saturate every active joint at TAU (N m, or N for a prismatic joint; default: "
+                        "the URDF's <limit effort> when it gives one for every active joint, else none)")
     parser.add_argument("--gains", metavar="PATH", help="start from gains saved by 'underact tune'")
     parser.add_argument("--duration", type=_positive, default=20.0, help="simulated seconds per run (default: 20)")
     _add_executor_arguments(parser)
@@ -484,7 +513,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         The exit code: the subcommand's (0 on success; 3 when ``swingup``
         does not end balanced, or ``tune`` finds no gains that do), 1 after an
         underact error or an unreadable or unwritable file (the message goes
-        to stderr), 130 when interrupted.
+        to stderr), 2 for options that cannot go together (found before any
+        work), 130 when interrupted, 141 when the output's reader stops
+        reading (``| head``), as for a command SIGPIPE ends.
 
     Raises
     ------
@@ -497,9 +528,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     shown_as, warnings.formatwarning = warnings.formatwarning, _warning_line
     try:
         return args.run(args)
+    except UsageError as err:
+        print(f"underact {args.command}: error: {err}", file=sys.stderr)
+        return 2
     except UnderactError as err:
         print(f"underact: error: {err}", file=sys.stderr)
         return 1
+    except BrokenPipeError:  # the reader stopped reading (| head): quiet, as a command killed by SIGPIPE
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # so the exit's flush cannot fail again
+        return 141  # 128 + SIGPIPE (13), which Windows does not define
     except OSError as err:  # a file that cannot be read or written; the message names it
         print(f"underact: error: {err}", file=sys.stderr)
         return 1
@@ -514,7 +551,7 @@ def _warning_line(message, category, filename, lineno, line=None) -> str:
     """A warning as the command's errors are said: one line on stderr, without
     the source line Python would quote (another library's names its kind)."""
     kind = "" if issubclass(category, UnderactWarning) else f"{category.__name__}: "
-    return f"underact: warning: {kind}{message}\n"
+    return f"underact: warning: {kind}{' '.join(str(message).split())}\n"  # another library's may span lines
 
 
 if __name__ == "__main__":
