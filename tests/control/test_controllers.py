@@ -258,6 +258,15 @@ def test_simulation_reports_non_finite_state(acrobot):
         ua.simulate(acrobot, exploding, [0.0, 0.0], [0.0, 0.0], duration=1.0, dt=1e-3)
 
 
+def test_a_step_too_long_for_the_balance_law_is_named_as_a_cause(acrobot):
+    """LQR's closed loop sampled every 0.1 s by a zero-order hold diverges
+    (it balances at 0.05 s): the error names the step as a cause to try."""
+    lqr, start = ua.LQR(acrobot), acrobot.upright_configuration() + [0.01, 0.0]
+    assert ua.evaluate_swing_up(acrobot, ua.simulate(acrobot, lqr, start, [0.0, 0.0], duration=30.0, dt=0.05)).success
+    with pytest.raises(ua.SimulationError, match=r"the RK4 step 0\.1 s is too long .* try a smaller dt"):
+        ua.simulate(acrobot, lqr, start, [0.0, 0.0], duration=30.0, dt=0.1)
+
+
 def test_simulation_reports_non_finite_torque(acrobot):
     with pytest.raises(ua.SimulationError, match="non-finite torque.*t = 0"):
         ua.simulate(acrobot, lambda t, q, v: np.array([np.nan]), [0.0, 0.0], [0.0, 0.0], duration=1.0)
