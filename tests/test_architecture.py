@@ -16,9 +16,10 @@ import pytest
 from support import modules
 
 #: Lowest layer first; a module may import its own layer or lower ones. The
-#: error types, the argument checks and the file rules share the bottom one;
+#: error types, the argument checks, the file rules and the progress bars share
+#: the bottom one;
 #: ``python -m underact`` runs the top one.
-LAYERS = (("exceptions", "_checks", "_files"), "_kernels", "model", "planning", "control", "analysis",
+LAYERS = (("exceptions", "_checks", "_files", "_progress"), "_kernels", "model", "planning", "control", "analysis",
           "simulation", "studies", "viz", ("apps", "__main__"))
 RANK = {name: index for index, layer in enumerate(LAYERS) for name in ((layer,) if isinstance(layer, str) else layer)}
 

@@ -251,7 +251,8 @@ def _optimized_arguments(args, system) -> dict:
     from ..planning import SwingUpPlan, plan_swing_up
 
     plan = (SwingUpPlan.load(args.plan) if args.plan else
-            plan_swing_up(system, torque_limit=args.torque_limit, method=args.planning or "interpreted"))
+            plan_swing_up(system, torque_limit=args.torque_limit, method=args.planning or "interpreted",
+                          progress=None))  # a bar on a terminal: a long chain's search takes minutes
     return {"plan": plan, "tracking": args.tracking or "tvlqr", "recovery": args.recovery}
 
 

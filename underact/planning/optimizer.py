@@ -29,6 +29,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .._checks import finite_vector, positive_number, thread_count
+from .._progress import progress_bar
 from ..exceptions import InputError, TorqueLimitError
 from ..model.scales import natural_frequency, torque_scale
 from ..model.system import System, check_system
@@ -97,7 +98,7 @@ _WORK_SMOOTHING = 1e-4
 def plan_swing_up(system: System, torque_limit=None, duration: float | None = None, dt: float = 0.002,
                   node_dt: float = 0.01, weights: PlanWeights | None = None, q0=None, v0=None,
                   goal=None, dynamics: SymbolicDynamics | None = None, threads: int | None = None,
-                  method: str = "interpreted") -> SwingUpPlan:
+                  method: str = "interpreted", progress: bool | None = False) -> SwingUpPlan:
     """Plan a swing-up from ``(q0, v0)`` to rest at ``goal`` within the torque limit.
 
     Parameters
@@ -132,6 +133,10 @@ def plan_swing_up(system: System, torque_limit=None, duration: float | None = No
         (:mod:`underact.planning.jit`): about five times faster, the same
         plan to rounding, after a compile of about half a minute the first
         time for a robot, ``dt`` and ``node_dt``, which is cached.
+    progress
+        Show a bar of the IPOPT solves (tqdm), each horizon's with its
+        outcome: a search of a long chain takes minutes. None shows it
+        when stderr is a terminal.
 
     Returns
     -------
@@ -167,13 +172,17 @@ def plan_swing_up(system: System, torque_limit=None, duration: float | None = No
     goal = system.upright_configuration() if goal is None else finite_vector(goal, system.n, "goal")
     dynamics = symbolic_dynamics(system) if dynamics is None else dynamics
     problem = _Problem(system, dynamics, limit, dt, substeps, weights, np.r_[q0, v0], goal, threads, method)
-    if duration is not None:
-        plan = problem.solve(positive_number(duration, "duration"), None)
-        if not plan.success:
-            raise TorqueLimitError(f"{system.source}: no swing-up in {duration:g} s within |tau| <= "
-                                   f"{limit.tolist()} N m found (IPOPT: {plan.status})")
-        return plan
-    return problem.search(2 * np.pi / natural_frequency(system))
+    duration = None if duration is None else positive_number(duration, "duration")
+    # a search solves each horizon until one does, and then the next, warm-started: a count, not a total
+    with progress_bar(1 if duration else None, 0, progress, "planning (IPOPT)", "solve") as bar:
+        problem.bar = bar
+        if duration is None:
+            return problem.search(2 * np.pi / natural_frequency(system))
+        plan = problem.solve(duration, None)
+    if not plan.success:
+        raise TorqueLimitError(f"{system.source}: no swing-up in {duration:g} s within |tau| <= "
+                               f"{limit.tolist()} N m found (IPOPT: {plan.status})")
+    return plan
 
 
 def _compile_error(system: System, err: RuntimeError) -> InputError:
@@ -209,6 +218,7 @@ class _Problem:
         # uses them: holding the solvers lets the next horizon reuse them
         # (compiled, loading them again took 0.6-0.7 s of a 1.4 s search)
         self._solvers: list = []
+        self.bar = progress_bar(0, 0, False, "", "")  # plan_swing_up's, while it solves
         self.x0, self.x_goal = x0, np.r_[goal, np.zeros(system.n)]
         phi = np.asarray(dynamics.gravity(goal)).ravel()
         if np.max(np.abs(phi[system.passive_index])) > 1e-8 * max(1.0, np.max(np.abs(phi))):
@@ -295,6 +305,8 @@ class _Problem:
                           ubx=np.r_[upper_x.ravel(order="F"), upper_u.ravel(order="F")], lbg=0.0, ubg=0.0)
         solve_time = time.perf_counter() - start
         stats = solver.stats()
+        self.bar.set_postfix_str(f"{N * node_dt:.2f} s horizon: {stats['return_status']}")
+        self.bar.update(1)
         w = np.asarray(solution["x"]).ravel()
         X_opt = w[:2 * n * (N + 1)].reshape((2 * n, N + 1), order="F")
         U_opt = w[2 * n * (N + 1):].reshape((m, N + 1), order="F")

@@ -11,15 +11,15 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-import sys
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 
+from .._progress import progress_bar
 from ..exceptions import InputError
 from .journal import Journal
 
-__all__ = ["SerialExecutor", "local_executor", "executor_scope", "executor_from", "map_items", "progress_bar"]
+__all__ = ["SerialExecutor", "local_executor", "executor_scope", "executor_from", "map_items"]
 
 
 class SerialExecutor(Executor):
@@ -152,26 +152,3 @@ def _window(pool: Executor, tasks: int) -> int:
     workers = getattr(pool, "_max_workers", None)
     # a cluster's executor schedules everything itself
     return 2 * workers if isinstance(workers, int) else max(tasks, 1)
-
-
-class _NoBar:
-    def update(self, n: int) -> None:
-        pass
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc) -> None:
-        pass
-
-
-def progress_bar(total: int, initial: int, enabled: bool | None, desc: str):
-    """A tqdm bar, or a stand-in that shows nothing (``enabled`` None: when
-    stderr is a terminal)."""
-    if enabled is None:
-        enabled = sys.stderr.isatty()
-    if not enabled:
-        return _NoBar()
-    from tqdm import tqdm
-
-    return tqdm(total=total, initial=initial, desc=desc, unit="item")

@@ -23,13 +23,14 @@ import numpy as np
 
 from .._checks import is_real_number, positive_integer, positive_number
 from .._files import check_size, write_json
+from .._progress import progress_bar
 from ..control.swing_up import swing_up
 from ..exceptions import InputError, UnderactWarning
 from ..model.scales import natural_frequency, torque_scale
 from ..model.system import System
 from . import runs
 from .criterion import Criterion
-from .executors import executor_scope, progress_bar
+from .executors import executor_scope
 from .journal import Journal, jsonable, open_journal
 from .runs import WorkItem, run_all
 from .specs import SystemSpec, check_starts, controller_spec
