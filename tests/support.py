@@ -38,6 +38,33 @@ CART_POLE = """<?xml version="1.0"?>
 """
 
 
+#: A Furuta (rotary) pendulum: an active arm about the vertical, 0.2 m and
+#: 0.3 kg, carrying a passive 0.3 m, 0.1 kg pendulum about the arm's axis.
+FURUTA = """<?xml version="1.0"?>
+<robot name="furuta">
+  <link name="base"/>
+  <link name="arm">
+    <inertial><origin xyz="0.1 0 0"/><mass value="0.3"/>
+      <inertia ixx="1e-4" iyy="1e-3" izz="1e-3" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <link name="pendulum">
+    <inertial><origin xyz="0 0 -0.15"/><mass value="0.1"/>
+      <inertia ixx="7.5e-4" iyy="7.5e-4" izz="1e-5" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <joint name="arm_joint" type="continuous">
+    <parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+  </joint>
+  <joint name="pendulum_joint" type="continuous">
+    <parent link="arm"/><child link="pendulum"/><origin xyz="0.2 0 0"/><axis xyz="1 0 0"/>
+  </joint>
+  <transmission name="arm_transmission"><type>transmission_interface/SimpleTransmission</type>
+    <joint name="arm_joint"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
+    <actuator name="arm_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
+</robot>
+"""
+
+
 def small_acrobot_urdf(path, lengths=SMALL["lengths"], masses=SMALL["masses"]):
     """urdf/acrobot.urdf with rod links of the given lengths and masses:
     COM at mid-link, inertia m l^2 / 12 about it, elbow at the end of link 1."""

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import underact as ua
-from support import URDF, small_acrobot_urdf
+from support import FURUTA, URDF, small_acrobot_urdf
 from underact.exceptions import InputError
 from underact.model.resources import example_robot_data_share, example_robot_data_urdf
 
@@ -18,6 +18,8 @@ from underact.model.resources import example_robot_data_share, example_robot_dat
 @pytest.fixture(scope="module")
 def robots(tmp_path_factory):
     small = small_acrobot_urdf(tmp_path_factory.mktemp("small") / "small_acrobot.urdf")
+    furuta = tmp_path_factory.mktemp("furuta") / "furuta.urdf"
+    furuta.write_text(FURUTA)
     return {
         "realaigym_acrobot": ua.load(URDF / "realaigym_acrobot.urdf"),
         "realaigym_pendubot": ua.load(URDF / "realaigym_pendubot.urdf"),
@@ -27,6 +29,7 @@ def robots(tmp_path_factory):
         "pendubot": ua.load(URDF / "pendubot.urdf", gravity=9.8),
         "small_acrobot": ua.load(small, gravity=9.8),
         "gymnast": ua.load(URDF / "gymnast.urdf"),
+        "furuta": ua.load(furuta),
     }
 
 
@@ -47,6 +50,8 @@ CASES = [
     ("small_acrobot", "energy", {}, 6.0, 20.0, 0.001),
     ("gymnast", "collocated", {}, [300.0, 300.0], 20.0, 0.001),
     ("gymnast", "energy", {}, [300.0, 300.0], 20.0, 0.001),
+    ("furuta", "collocated", {}, 1.0, 20.0, 0.001),
+    ("furuta", "energy", {}, 1.0, 20.0, 0.001),
 ]
 
 
