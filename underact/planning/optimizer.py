@@ -174,7 +174,7 @@ def plan_swing_up(system: System, torque_limit=None, duration: float | None = No
     problem = _Problem(system, dynamics, limit, dt, substeps, weights, np.r_[q0, v0], goal, threads, method)
     duration = None if duration is None else positive_number(duration, "duration")
     # a search solves each horizon until one does, and then the next, warm-started: a count, not a total
-    with progress_bar(1 if duration else None, 0, progress, "planning (IPOPT)", " solve") as bar:
+    with progress_bar(1 if duration else None, 0, progress, "planning (IPOPT)", "solve") as bar:
         problem.bar = bar
         if duration is None:
             return problem.search(2 * np.pi / natural_frequency(system))
