@@ -112,13 +112,16 @@ def test_every_path_check_agrees_with_its_writer(tmp_path, name, suffixes, accep
     assert checked == written == accepted
 
 
-@pytest.mark.parametrize("name", ["folder", "out.CSV"])
+@pytest.mark.parametrize("name", ["folder.csv", "folder", "out.CSV"])
 def test_the_cli_refuses_before_the_run_what_the_writer_would_refuse(tmp_path, name):
+    (tmp_path / "folder.csv").mkdir()
     (tmp_path / "folder").mkdir()
     done = subprocess.run([sys.executable, "-m", "underact.apps.cli", "swingup", "acrobot", "--duration", "0.01",
                            "--csv", str(tmp_path / name)], capture_output=True, text=True, timeout=120)
-    if name == "folder":
+    if name == "folder.csv":  # the file system's answer
         assert done.returncode == 1 and "it is a folder" in done.stderr
+    elif name == "folder":  # a name the writer cannot take: a bad command line
+        assert done.returncode == 2 and "argument --csv: use .csv or .npz" in done.stderr
     else:  # accepted, and written as a CSV
         assert done.returncode in (0, 3) and len(ua.Trajectory.load(tmp_path / name)) == 11
 

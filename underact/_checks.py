@@ -21,16 +21,25 @@ def is_real_number(value) -> bool:
     return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
 
 
+#: What numpy converts to floats but is no quantity: bools, complex values
+#: (their real part kept), strings ("5"), raw bytes, dates and durations.
+_NOT_NUMBERS = (str, bytes, bool, np.bool_, complex, np.complexfloating, np.datetime64, np.timedelta64)
+
+
 def _floats(value, copy: bool = False) -> np.ndarray:
-    """``value`` as a float array, or TypeError for bools, strings and
-    complex values, which numpy would convert ("5" to 5.0, True to 1.0, a
-    complex array to its real part) although none of them is a quantity."""
+    """``value`` as a float array, or TypeError for what numpy would convert
+    although it is no quantity (:data:`_NOT_NUMBERS`); a list is looked at
+    entry by entry, since numpy turns [1.0, True] into [1.0, 1.0]."""
     arr = np.asarray(value)
-    if arr.dtype.kind in "bcUSV" or (arr.dtype.kind == "O" and any(
-            isinstance(x, (str, bytes, bool, np.bool_, complex)) for x in arr.flat)):
+    if isinstance(value, np.ndarray):
+        entries = value.flat if value.dtype.kind == "O" else ()
+    else:  # a list or a scalar, looked at before numpy unifies its entries
+        entries = np.asarray(value, dtype=object).flat
+    if arr.dtype.kind in "bcUSVMm" or any(isinstance(x, _NOT_NUMBERS) for x in entries):
         raise TypeError(f"not real numbers: {value!r:.60}")
-    # asarray, not astype or array: it alone swaps an unpickled array's equal
-    # float64 dtype for numpy's own, which the compiled kernels' checks expect
+    # asarray: an unpickled array's float64 dtype is equal to numpy's own but
+    # another object, which the compiled kernels' identity checks refuse;
+    # asarray swaps it (astype(copy=False) and array(dtype=float) keep it)
     floats = np.asarray(arr, dtype=float)
     return floats.copy() if copy else floats
 

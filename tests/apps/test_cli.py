@@ -39,6 +39,7 @@ def test_usage_error_exits_2():
     (["swingup", "acrobot", "--torque-limit", "0"], "argument --torque-limit: must be positive"),
     (["swingup", "acrobot", "--offset", "1e999"], "argument --offset: must be finite"),
     (["info", "acrobot", "--gravity", "g"], "argument --gravity: must be a number, got 'g'"),
+    (["info", "acrobot", "--gravity", "-9.81"], "argument --gravity: must not be negative, got '-9.81'"),
     (["tune", "acrobot", "--budget", "2.5"], "argument --budget: must be a positive integer, got '2.5'"),
     (["robustness", "acrobot", "--repeats", "0"], "argument --repeats: must be a positive integer"),
     (["robustness", "acrobot", "--workers", "-2"], "argument --workers: must be a positive integer"),

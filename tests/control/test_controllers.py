@@ -65,7 +65,10 @@ def test_reference_of_wrong_size_is_refused(acrobot):
 @pytest.mark.parametrize("q, message", [([1j, 0.0], "real numbers, got complex"),
                                         (["a", "b"], "arrays of numbers: not real numbers"),
                                         (["0.5", "1"], "arrays of numbers: not real numbers"),
-                                        ([True, False], "arrays of numbers: not real numbers")])
+                                        ([True, False], "arrays of numbers: not real numbers"),
+                                        ([0.5, True], "arrays of numbers: not real numbers"),
+                                        (np.array(["2020-01-01", "2020-01-02"], dtype="datetime64[D]"),
+                                         "arrays of numbers: not real numbers")])
 def test_public_calls_on_states_refuse_what_is_not_real_numbers(acrobot, q, message):
     for call in (ua.LQR(acrobot).cost_to_go, lambda q, v: ua.ArctanReference(acrobot, alpha=1.0)(0.0, q, v)):
         with pytest.raises(ua.InputError, match=message):
@@ -82,7 +85,9 @@ def test_a_state_unpickled_in_a_worker_is_a_state(acrobot):
     q, v = (pickle.loads(pickle.dumps(np.array(x))) for x in ([-1.5, 0.2], [0.1, 0.0]))
     assert q.dtype is not np.dtype(float)
     recipe = ua.swing_up(acrobot)
-    np.testing.assert_array_equal(recipe(0.0, q, v), recipe(0.0, q.copy(), v.copy()))
+    unpickled = recipe(0.0, q, v)
+    recipe.reset()
+    np.testing.assert_array_equal(unpickled, recipe(0.0, np.array([-1.5, 0.2]), np.array([0.1, 0.0])))
     checked = acrobot.check_state(q, v)
     assert all(x.dtype is np.dtype(float) for x in checked)
 
@@ -258,12 +263,12 @@ def test_simulation_reports_non_finite_state(acrobot):
         ua.simulate(acrobot, exploding, [0.0, 0.0], [0.0, 0.0], duration=1.0, dt=1e-3)
 
 
-def test_a_step_too_long_for_the_balance_law_is_named_as_a_cause(acrobot):
+def test_a_hold_too_long_for_the_balance_law_is_named_as_a_cause(acrobot):
     """LQR's closed loop sampled every 0.1 s by a zero-order hold diverges
-    (it balances at 0.05 s): the error names the step as a cause to try."""
+    (it balances at 0.05 s): the error names the hold as a cause to try."""
     lqr, start = ua.LQR(acrobot), acrobot.upright_configuration() + [0.01, 0.0]
     assert ua.evaluate_swing_up(acrobot, ua.simulate(acrobot, lqr, start, [0.0, 0.0], duration=30.0, dt=0.05)).success
-    with pytest.raises(ua.SimulationError, match=r"the RK4 step 0\.1 s is too long .* try a smaller dt"):
+    with pytest.raises(ua.SimulationError, match=r"try a shorter control period \(the torque is held 0\.1 s\)"):
         ua.simulate(acrobot, lqr, start, [0.0, 0.0], duration=30.0, dt=0.1)
 
 

@@ -178,6 +178,14 @@ def test_a_joint_gravity_does_no_work_along_rests_at_zero_upright_and_hanging(tm
     text = (URDF / "acrobot.urdf").read_text().replace('<axis xyz="0 -1 0"/>', '<axis xyz="0 0 1"/>', 1)
     (tmp_path / "furuta.urdf").write_text(text)
     furuta = ua.load(tmp_path / "furuta.urdf")
+    # a rail made level by a rotation written to four decimals (tilted 3.7e-6 rad), without limits
+    tilted = CART_POLE.replace('<axis xyz="1 0 0"/>\n    <limit lower="-2" upper="2" effort="20" velocity="10"/>',
+                               '<origin rpy="0 1.5708 0"/><axis xyz="0 0 1"/><limit effort="20" velocity="10"/>')
+    assert tilted != CART_POLE
+    (tmp_path / "tilted.urdf").write_text(tilted)
+    rounded = ua.load(tmp_path / "tilted.urdf", passive=["pole_joint"])
+    assert rounded.gravity_free_joints() == ("slider",)
+    assert rounded.upright_configuration()[0] == rounded.hanging_configuration()[0] == 0.0
     for system, free in ((cartpole, "slider"), (furuta, "shoulder")):
         assert system.gravity_free_joints() == (free,)
         for q in (system.upright_configuration(), system.hanging_configuration()):
@@ -201,6 +209,11 @@ def test_no_upright_is_found_where_gravity_does_no_work_or_never_stops(tmp_path,
         flat.upright_configuration()
     assert main(["info", str(tmp_path / "flat.urdf")]) == 0
     assert "upright configuration: none (gravity does no work along any joint" in capsys.readouterr().out
+    # the natural scales, which LQR and planning take, fall back to those without gravity
+    from underact.model.scales import characteristic_length, natural_frequency, torque_scale
+
+    assert characteristic_length(flat) == natural_frequency(flat) == 1.0
+    assert torque_scale(flat) == pytest.approx(2.0)  # the two 1 kg links, at 1 m/s^2 and 1 m
     rail = CART_POLE.replace('<axis xyz="1 0 0"/>\n    <limit lower="-2" upper="2" effort="20" velocity="10"/>',
                              '<axis xyz="0 0 1"/><limit effort="20" velocity="10"/>')  # 0..0: none
     assert rail != CART_POLE
@@ -210,6 +223,8 @@ def test_no_upright_is_found_where_gravity_does_no_work_or_never_stops(tmp_path,
         with pytest.raises(ua.ModelError, match=f"rail.urdf: the potential energy has no {word}: .* prismatic "
                                                 "joint 'slider', which gravity acts on and which has no position"):
             find()
+    assert main(["info", str(tmp_path / "rail.urdf"), "--passive", "pole_joint"]) == 0
+    assert "upright configuration: none (the potential energy has no maximum" in capsys.readouterr().out
 
 
 def test_gravity_setting_scales_phi(rng):

@@ -55,12 +55,13 @@ def test_pinocchio_alone_loads_a_decimal_comma_as_a_massless_link(tmp_path, capf
     capfd.readouterr()
 
 
-def test_an_overflowing_gravity_is_named(capsys):
+@pytest.mark.parametrize("gravity", ["1e308", "1.7e308"])
+def test_an_overflowing_gravity_is_named(capsys, gravity):
     from underact.apps.cli import main
 
-    assert main(["info", "acrobot", "--gravity", "1e308"]) == 1
+    assert main(["info", "acrobot", "--gravity", gravity]) == 1
     err = capsys.readouterr().err
-    assert "potential energy" in err and "1e+308" in err and "got None" not in err
+    assert f"gravity {float(gravity):g} m/s^2 overflows the potential energy" in err and "got None" not in err
 
 
 def test_a_huge_urdf_is_refused_before_it_is_parsed(tmp_path, monkeypatch):

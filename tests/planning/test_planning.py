@@ -154,8 +154,9 @@ def test_an_impossible_limit_is_refused_by_name(realaigym_acrobot):
 
 
 def test_a_solve_that_gives_values_that_are_not_finite_is_a_failed_solve(realaigym_acrobot, monkeypatch):
-    """IPOPT has not been seen to return nan, but if it did, the search reads
-    it as a failed solve (the next horizon is tried), not as a bad plan."""
+    """IPOPT has not been seen to return nan, but if it did, planning reads
+    it as a failed solve (no swing-up in that horizon, as the search does
+    before it tries the next), not as a bad plan."""
     from underact.planning.optimizer import _Problem
 
     honest = _Problem._samples

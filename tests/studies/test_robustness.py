@@ -195,6 +195,25 @@ def test_basin_batched_agrees_with_single_runs(acrobot, tmp_path):
     assert (tmp_path / "basin.png").stat().st_size > 0
 
 
+def test_a_batched_law_that_overflows_at_the_first_start_still_batches(acrobot):
+    """The probe of whether a law has a batched form calls it at the first
+    start; a law that overflows there has one (its run fails, not the item)."""
+    from types import SimpleNamespace
+
+    from underact.studies.runs import _batchable
+
+    class Singular(ua.Controller):
+        def compute(self, t, q, v):
+            return np.array([1.0 / q[0]])
+
+        def batch_torques(self, t, Q, V, dynamics, balancing):
+            with np.errstate(divide="ignore"):
+                return 1.0 / Q[:, :1]
+
+    starts = SimpleNamespace(Q0=np.array([[0.0, 0.0], [0.5, 0.0]]), V0=np.zeros((2, 2)))
+    assert _batchable(Singular(acrobot), acrobot, starts)
+
+
 def test_gain_sweep_runs_every_gain_from_every_start(acrobot, tmp_path):
     hanging = np.r_[acrobot.hanging_configuration(), 0.0, 0.0]
     sweep = gain_sweep(acrobot, x="kp", y=None, x_factors=[0.5, 2.0], starts=[hanging, hanging + 0.1],

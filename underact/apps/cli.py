@@ -25,7 +25,7 @@ import numpy as np
 
 from .._files import FIGURE_SUFFIXES, PAGE_SUFFIXES, TRAJECTORY_SUFFIXES, output_path, safe_name, suffix_choices
 from ..control.swing_up import FALLBACKS, TRACKERS
-from ..exceptions import InputError, MeshWarning, UnderactError, UnderactWarning
+from ..exceptions import InputError, MeshWarning, ModelError, UnderactError, UnderactWarning
 from ..model import models
 from ..model.joints import units
 from ..planning.jit import METHODS as PLANNING_METHODS
@@ -36,9 +36,9 @@ SWING_UP_METHODS = ("collocated", "noncollocated", "energy", "optimized")
 
 
 class UsageError(InputError):
-    """Options that cannot go together, or an output option's path that the
-    command could not write: a bad command line (exit 2), found before any
-    work."""
+    """Options that cannot go together, or two outputs on one file: a bad
+    command line (exit 2), found before any work. (An output path in a
+    folder that does not exist is the file system's answer: exit 1.)"""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -162,6 +162,13 @@ def _finite(text: str) -> float:
     return number
 
 
+def _nonnegative(text: str) -> float:
+    number = _finite(text)
+    if number < 0:
+        raise argparse.ArgumentTypeError(f"must not be negative, got {text!r}")
+    return number
+
+
 def _positive(text: str) -> float:
     number = _finite(text)
     if not number > 0:
@@ -199,7 +206,7 @@ def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--active", nargs="+", metavar="JOINT", help="override: the active joints")
     parser.add_argument("--package-dir", action="append", default=[], metavar="DIR",
                         help="folder to resolve package:// paths (repeatable)")
-    parser.add_argument("--gravity", type=_finite, default=9.81, help="m/s^2 along -z (default: 9.81)")
+    parser.add_argument("--gravity", type=_nonnegative, default=9.81, help="m/s^2 along -z (default: 9.81)")
 
 
 def _load(args):
@@ -223,15 +230,12 @@ def run_info(args) -> int:
     for row in rows:
         print("  ".join(cell.ljust(width) for cell, width in zip(row, widths)).rstrip())
     print(inertial_coupling(system))
-    free = system.gravity_free_joints()
-    if system.gravity <= 0:
-        print("upright configuration: none (without gravity every configuration is an equilibrium)")
-    elif len(free) == system.n:
-        print("upright configuration: none (gravity does no work along any joint: every configuration is an "
-              "equilibrium)")
-    else:
+    try:
         print(f"upright configuration: {np.round(system.upright_configuration(), 6).tolist()}")
-        if free:
+    except ModelError as err:  # none: without gravity, gravity doing no work, or no maximum
+        print(f"upright configuration: none ({str(err).removeprefix(f'{system.source}: ')})")
+    else:
+        if free := system.gravity_free_joints():
             print(f"gravity-free joints:   {', '.join(free)} (gravity does no work along them: at 0, or the limit "
                   "nearest it, upright and hanging)")
     return 0
@@ -290,7 +294,7 @@ def run_swingup(args) -> int:
     if args.recovery:
         lost = controller.lost_at
         print(f"plan given up:   {'never' if lost is None else f'at {lost:.3f} s, {args.recovery} swing-up after'}")
-    effort = units([system.joints[i] for i in system.active_index], "N m", "N")
+    effort = system.effort_unit()
     print(f"peak torque:     {np.round(result.peak_torque, 3).tolist()} {effort}")
     short = trajectory.duration < BALANCE_HOLD  # too short to count, whatever it did
     over = "the whole run" if short else f"the last {BALANCE_HOLD:g} s"

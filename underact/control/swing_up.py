@@ -284,7 +284,7 @@ def swing_up(
     if limit is not None and np.any(np.abs(balance.tau_eq) > limit):
         raise TorqueLimitError(
             f"{system.source}: holding the goal needs |tau| = {np.abs(balance.tau_eq).tolist()} "
-            f"N m, above the limit {limit.tolist()}; no swing-up can balance there"
+            f"{system.effort_unit()}, above the limit {limit.tolist()}; no swing-up can balance there"
         )
     w0 = natural_frequency(system)
     if method == "collocated":
@@ -425,8 +425,8 @@ def _check_coast(system: System, goal: np.ndarray, limit) -> None:
         if np.any(needed > limit):
             raise TorqueLimitError(
                 f"{system.source}: the energy method ends on the goal's homoclinic orbit with the active joints "
-                f"held at the goal, which takes |tau| up to {np.round(needed, 3).tolist()} N m, above the limit "
-                f"{limit.tolist()}; it needs at least that much")
+                f"held at the goal, which takes |tau| up to {np.round(needed, 3).tolist()} {system.effort_unit()}, "
+                f"above the limit {limit.tolist()}; it needs at least that much")
     _check_coast_damping(system, goal, "energy")
 
 

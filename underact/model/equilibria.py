@@ -10,19 +10,36 @@ from .coordinates import Coordinates, wrap_angles
 
 __all__ = ["potential_extremum", "gravity_free"]
 
+#: A gravity torque (or force) below this fraction of the largest counts as
+#: none: a URDF's rounded rotation (rpy="0 1.5708 0") tilts a level rail by
+#: 3.7e-6 rad, and an exact zero would leave it to roll off to 1e24 m.
+NO_WORK = 1e-5
 
-def gravity_free(model: pin.Model, data: pin.Data, coordinates: Coordinates,
-                 starts: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-    """Which coordinates gravity does no work along (n,) bool: a zero
-    gravity torque phi_i, to rounding, at eight configurations drawn in
-    ``starts`` (lower, upper). A cart's horizontal rail, a Furuta
-    pendulum's vertical arm axis, every joint at g = 0; a joint that
-    gravity acts on has phi_i = 0 only on a set of measure zero."""
+
+def gravity_free(model: pin.Model, data: pin.Data, coordinates: Coordinates, starts: tuple[np.ndarray, np.ndarray],
+                 angles: np.ndarray) -> np.ndarray:
+    """Which coordinates gravity does no work along (n,) bool, at eight
+    configurations drawn in ``starts`` (lower, upper): a gravity force
+    below :data:`NO_WORK` of the weight the joint carries (a prismatic one,
+    ``angles`` False), a gravity torque below that of the weight at its
+    centre of mass's distance (a revolute one). A cart's level rail, a
+    Furuta pendulum's vertical arm axis, a wheel turning about its centre of
+    mass, every joint at g = 0: a joint gravity acts on has no gravity
+    torque only on a set of measure zero. None for an overflowing gravity,
+    which the search then names."""
     rng = np.random.default_rng(1)
-    phi = np.array([pin.computeGeneralizedGravity(model, data, coordinates.to_pinocchio(rng.uniform(*starts)))
-                    for _ in range(8)])
-    scale = np.max(np.abs(phi), initial=0.0) if np.all(np.isfinite(phi)) else np.inf
-    return np.all(np.abs(phi) <= 1e-10 * scale, axis=0)
+    g = np.linalg.norm(model.gravity.linear)
+    phi, scale = [], []
+    for _ in range(8):
+        q = coordinates.to_pinocchio(rng.uniform(*starts))
+        phi.append(pin.computeGeneralizedGravity(model, data, q))
+        pin.centerOfMass(model, data, q, True)  # each joint's subtree: data.mass, data.com in the joint's frame
+        scale.append([data.mass[j] * g * (np.linalg.norm(data.com[j]) if angles[model.idx_vs[j]] else 1.0)
+                      for j in range(1, model.njoints)])
+    phi, scale = np.abs(phi), np.max(scale, axis=0)
+    if not np.all(np.isfinite(phi)):
+        return np.zeros(phi.shape[1], dtype=bool)
+    return np.all(phi <= NO_WORK * scale + 1e-12 * max(1.0, scale.max(initial=0.0)), axis=0)
 
 
 def potential_extremum(model: pin.Model, data: pin.Data, coordinates: Coordinates,
@@ -35,8 +52,8 @@ def potential_extremum(model: pin.Model, data: pin.Data, coordinates: Coordinate
     :func:`_polish`); the coordinates flagged in ``angles`` wrapped to
     [-pi, pi). The potential does not depend on the coordinates flagged
     ``free`` (:func:`gravity_free`), so any value is an extremum: they are
-    put at 0, or at the limit nearest it. ``data`` is the model's workspace
-    (a long chain's costs hundreds of MB: one is reused).
+    held at 0, or at the limit nearest it. ``data`` is the model's
+    workspace (a long chain's costs hundreds of MB: one is reused).
 
     Raises :class:`ModelError` when no start has a finite potential energy
     (an overflowing gravity, say), or when the energy has no extremum: it
@@ -45,6 +62,7 @@ def potential_extremum(model: pin.Model, data: pin.Data, coordinates: Coordinate
 
     rng = np.random.default_rng(0)
     best, best_value = None, np.inf
+    limits, starts = _held(limits, starts, free)
 
     def objective(q):
         qp = coordinates.to_pinocchio(q)
@@ -61,11 +79,20 @@ def potential_extremum(model: pin.Model, data: pin.Data, coordinates: Coordinate
                          f"{np.max(np.abs(model.gravity.linear)):g} m/s^2 overflows it)")
     best = wrap_angles(_polish(model, data, coordinates, best, limits), angles)
     _check_bounded(model, data, coordinates, best, limits, angles, sign)
-    for i in np.flatnonzero(free):
-        lower, upper = limits[i]
-        best[i] = min(max(0.0, -np.inf if lower is None else lower), np.inf if upper is None else upper)
     best[np.abs(best) < 1e-9] = 0.0
     return best
+
+
+def _held(limits: list[tuple[float | None, float | None]], starts: tuple[np.ndarray, np.ndarray],
+          free: np.ndarray) -> tuple[list, tuple[np.ndarray, np.ndarray]]:
+    """The search's bounds and start ranges with each ``free`` coordinate
+    held at 0, or at the limit nearest it."""
+    limits, (lower, upper) = list(limits), (starts[0].copy(), starts[1].copy())
+    for i in np.flatnonzero(free):
+        low, high = limits[i]
+        rest = min(max(0.0, -np.inf if low is None else low), np.inf if high is None else high)
+        limits[i], lower[i], upper[i] = (rest, rest), rest, rest
+    return limits, (lower, upper)
 
 
 def _check_bounded(model: pin.Model, data: pin.Data, coordinates: Coordinates, q: np.ndarray,
@@ -74,7 +101,8 @@ def _check_bounded(model: pin.Model, data: pin.Data, coordinates: Coordinates, q
     gravity force has not vanished at the search's end: along it the
     energy has no extremum (a vertical rail), and the search ran off."""
     phi = pin.computeGeneralizedGravity(model, data, coordinates.to_pinocchio(q))
-    force = 1e-6 * max(1.0, sum(inertia.mass for inertia in model.inertias[1:]) * np.linalg.norm(model.gravity.linear))
+    weight = sum(inertia.mass for inertia in model.inertias[1:]) * np.linalg.norm(model.gravity.linear)
+    force = NO_WORK * max(1.0, weight)
     for i, ((lower, upper), angle) in enumerate(zip(limits, angles)):
         if not angle and lower is None and upper is None and not abs(phi[i]) <= force:
             raise ModelError(f"the potential energy has no {'maximum' if sign < 0 else 'minimum'}: it keeps "

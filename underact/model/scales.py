@@ -18,8 +18,8 @@ __all__ = ["characteristic_length", "natural_frequency", "torque_scale"]
 def characteristic_length(system: System) -> float:
     """Height of the centre of mass above the base at the upright
     configuration minus at the hanging one, halved (m): the COM radius
-    (1 when gravity is zero, which singles out neither)."""
-    if system.gravity <= 0:
+    (1 when gravity does no work, which singles out neither)."""
+    if not _gravity_works(system):
         return 1.0
     up = system.upright_configuration()
     down = system.hanging_configuration()
@@ -31,8 +31,8 @@ def characteristic_length(system: System) -> float:
 
 
 def natural_frequency(system: System) -> float:
-    """w0 = sqrt(g / L) in rad/s (1 when gravity is zero)."""
-    if system.gravity <= 0:
+    """w0 = sqrt(g / L) in rad/s (1 when gravity does no work)."""
+    if not _gravity_works(system):
         return 1.0
     return float(np.sqrt(system.gravity / characteristic_length(system)))
 
@@ -42,5 +42,11 @@ def torque_scale(system: System) -> float:
     radius (links welded to the world, Pinocchio's ``inertias[0]``, never
     move, and Pinocchio's centre of mass leaves them out too)."""
     mass = sum(inertia.mass for inertia in system.model.inertias[1:])
-    g = system.gravity if system.gravity > 0 else 1.0
+    g = system.gravity if _gravity_works(system) else 1.0
     return float(mass * g * characteristic_length(system))
+
+
+def _gravity_works(system: System) -> bool:
+    """Whether gravity does work along some joint (it is not zero, nor every
+    axis along it), so the upright and hanging configurations exist."""
+    return system.gravity > 0 and len(system.gravity_free_joints()) < system.n

@@ -29,7 +29,7 @@ from .discrete import rk4_step_jacobians
 from .dynamics import Blocks, PartitionedDynamics
 from .equilibria import gravity_free, potential_extremum
 from .inertias import check_inertias
-from .joints import joint_info, joint_kinds
+from .joints import joint_info, joint_kinds, units
 from .resources import default_package_dirs
 from .tree import kinematic_tree
 from .urdf import build_model, read_urdf
@@ -158,6 +158,7 @@ class System:
             raise ModelError(f"{source}: the model has no movable joints (revolute, continuous or prismatic)")
         kinds = joint_kinds(self.model, source)
         check_inertias(self.model, self.data, source)
+        _check_gravity_fits(self.model, self.data, self.gravity, source)
         names = [self.model.names[j] for j in range(1, self.model.njoints)]
         passive_names, active_names = resolve_partition(names, source, declared_active, passive, active)
         self.passive_joints = tuple(passive_names)
@@ -524,6 +525,17 @@ class System:
             full[self.blocks.q2] = tau  # the passive entries stay zero
         return pin.aba(self.model, self.data, q_pin, v, full)
 
+    def effort_unit(self) -> str:
+        """The unit of the active joints' efforts.
+
+        Returns
+        -------
+        str
+            ``"N m"`` (torques of revolute joints), ``"N"`` (forces of
+            prismatic ones), or ``"N m or N"`` for both kinds.
+        """
+        return units([self.joints[i] for i in self.active_index], "N m", "N")
+
     def effort_limit(self) -> np.ndarray | None:
         """The URDF's effort limits of the active joints, when every one is
         given: positive and finite (example-robot-data writes 0, and a file
@@ -777,7 +789,8 @@ class System:
             Joint names, in model order.
         """
         if self._gravity_free is None:
-            self._gravity_free = gravity_free(self.model, self.data, self.coordinates, self.sampling_bounds())
+            self._gravity_free = gravity_free(self.model, self.data, self.coordinates, self.sampling_bounds(),
+                                              self.is_angle)
         return tuple(name for name, free in zip(self.joint_names, self._gravity_free) if free)
 
     def _potential_extremum(self, sign: float) -> np.ndarray:
@@ -888,6 +901,16 @@ def _check_gravity(gravity: float, source: str) -> float:
     if not np.isfinite(g) or g < 0:
         raise InputError(f"{source}: gravity must be finite and >= 0 (magnitude along -z), got {g}")
     return g
+
+
+def _check_gravity_fits(model: pin.Model, data: pin.Data, gravity: float, source: str) -> None:
+    """:class:`ModelError` when the gravity torques and the potential energy
+    overflow (at the neutral configuration) at this gravity."""
+    q = pin.neutral(model)
+    phi = pin.computeGeneralizedGravity(model, data, q)
+    if not (np.all(np.isfinite(phi)) and np.isfinite(pin.computePotentialEnergy(model, data, q))):
+        raise ModelError(f"{source}: gravity {gravity:g} m/s^2 overflows the potential energy and the gravity "
+                         "torques (not finite at the neutral configuration)")
 
 
 def check_system(system, label: str = "system") -> System:

@@ -106,7 +106,7 @@ def plan_swing_up(system: System, torque_limit=None, duration: float | None = No
     system
         The robot.
     torque_limit
-        Bound on |tau| per active joint (N m), one value or one each
+        Bound on |tau| per active joint (N m, or N for a prismatic joint), one value or one each
         (default: the URDF's effort limits, when positive).
     duration
         Horizon (s), rounded to whole nodes; None searches :data:`HORIZONS`
@@ -181,7 +181,7 @@ def plan_swing_up(system: System, torque_limit=None, duration: float | None = No
         plan = problem.solve(duration, None)
     if not plan.success:
         raise TorqueLimitError(f"{system.source}: no swing-up in {duration:g} s within |tau| <= "
-                               f"{limit.tolist()} N m found (IPOPT: {plan.status})")
+                               f"{limit.tolist()} {system.effort_unit()} found (IPOPT: {plan.status})")
     return plan
 
 
@@ -226,7 +226,7 @@ class _Problem:
         self.u_goal = phi[system.active_index]
         if np.any(np.abs(self.u_goal) > limit):
             raise TorqueLimitError(f"{system.source}: holding the goal needs |tau| = {np.abs(self.u_goal).tolist()} "
-                                   f"N m, above the limit {limit.tolist()}")
+                                   f"{system.effort_unit()}, above the limit {limit.tolist()}")
         w0, tau_s = natural_frequency(system), torque_scale(system)
         # natural-unit weights back to SI: int tau^2 dt = (tau_s^2 / w0) int (tau/tau_s)^2 d(w0 t), etc.
         self.si = {"torque": weights.torque * w0 / tau_s**2, "torque_rate": weights.torque_rate / (tau_s**2 * w0),
@@ -381,5 +381,6 @@ class _Problem:
                 other = self.solve(longer * period, plan)
                 return other if other.success and other.cost < plan.cost else plan
             status = plan.status
-        raise TorqueLimitError(f"{self.system.source}: no swing-up within |tau| <= {self.limit.tolist()} N m "
+        raise TorqueLimitError(f"{self.system.source}: no swing-up within |tau| <= {self.limit.tolist()} "
+                               f"{self.system.effort_unit()} "
                                f"in up to {HORIZONS[-1] * period:.3g} s (IPOPT: {status})")

@@ -124,7 +124,8 @@ def _compiled_loop(system, controller, program, q, v, dt, steps, control_every, 
             if torque:
                 raise _torque_error(tau, failed_at * dt, q, v)
             last = failed_at - 1
-            raise _state_error(failed_at * dt, last * dt, out_q[last], out_v[last], out_tau[last], dt / substeps)
+            raise _state_error(failed_at * dt, last * dt, out_q[last], out_v[last], out_tau[last], control_every * dt,
+                               dt / substeps)
         first += count
         if bar is not None:
             bar.set_description(SIMULATING, refresh=False)
@@ -167,7 +168,7 @@ def _python_loop(system, controller, program, q, v, dt, steps, control_every, su
         q, v, finite = stepper.step(q, v, tau, h, substeps)
         if not finite:
             _close(bar)
-            raise _state_error(t + dt, t, q_out[k], v_out[k], tau, h)
+            raise _state_error(t + dt, t, q_out[k], v_out[k], tau, control_every * dt, h)
         if bar is not None:
             bar.update(1)
     _close(bar)
@@ -195,11 +196,12 @@ def _torque_error(tau, t: float, q, v) -> SimulationError:
                            f"(q = {q.tolist()}, v = {v.tolist()})")
 
 
-def _state_error(t: float, last: float, q, v, tau, step: float) -> SimulationError:
+def _state_error(t: float, last: float, q, v, tau, hold: float, step: float) -> SimulationError:
     return SimulationError(f"the state became non-finite at t = {t:.6g} s (last finite state at t = {last:.6g} s: "
                            f"q = {q.tolist()}, v = {v.tolist()}, tau = {tau.tolist()}); a run also diverges so when "
-                           f"the RK4 step {step:g} s is too long for its fastest motion (a light link, a high-gain "
-                           "law): if the controller is sound, try a smaller dt or more substeps")
+                           "a step is too long for its fastest motion (a light link, a high-gain law): if the "
+                           f"controller is sound, try a shorter control period (the torque is held {hold:g} s) or "
+                           f"RK4 step ({step:g} s)")
 
 
 def _close(bar) -> None:

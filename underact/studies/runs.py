@@ -92,6 +92,8 @@ def _batchable(controller, system: System, item: WorkItem) -> bool:
         control_batch(controller, 0.0, item.Q0[:1], item.V0[:1], BatchDynamics(system, 1))
     except InputError:
         return False
+    except SimulationError:  # a batched law that overflows at this start: the batch fails, and is redone run by run
+        return True
     return True
 
 

@@ -72,8 +72,7 @@ def plot_time_history(trajectory: Trajectory, system=None, title: str | None = N
     for i, name in enumerate(trajectory.active_joints):
         axes[2].plot(t, trajectory.tau[:, i], label=name)
     joints = system.joints if system is not None else ()
-    active = [system.joints[i] for i in system.active_index] if system is not None else ()
-    position, effort = units(joints, "rad", "m"), units(active, "N m", "N")
+    position, effort = units(joints, "rad", "m"), system.effort_unit() if system is not None else "N m"
     axes[0].set_ylabel(f"{'angle' if position == 'rad' else 'position'} [{position}]")
     axes[1].set_ylabel(f"velocity [{units(joints, 'rad/s', 'm/s')}]")
     axes[2].set_ylabel(f"{'torque' if effort == 'N m' else 'force' if effort == 'N' else 'torque or force'} [{effort}]")
