@@ -23,13 +23,14 @@ def _finite_torque(tau) -> bool:
     """Whether a law's torque is finite: the sum of a few Python floats,
     then numpy's test only when the sum is not (it may just overflow). What
     is not an array of numbers passes: the simulators name that."""
-    if type(tau) is np.ndarray and tau.dtype is FLOAT and tau.ndim == 1:  # a law's own output, as it is
+    try:  # a law's own array, as it is
         return math.isfinite(sum(tau.tolist())) or bool(np.isfinite(tau).all())
-    try:
-        values = np.asarray(tau, dtype=float)
-    except (TypeError, ValueError):
-        return True
-    return bool(np.isfinite(values).all())
+    except (AttributeError, TypeError):  # a list, or not numbers
+        try:
+            values = np.asarray(tau, dtype=float)
+        except (TypeError, ValueError):
+            return True
+        return bool(np.isfinite(values).all())
 
 
 class Controller(ABC):
