@@ -10,9 +10,10 @@ from .coordinates import Coordinates, wrap_angles
 
 __all__ = ["potential_extremum", "gravity_free"]
 
-#: A gravity torque (or force) below this fraction of the largest counts as
-#: none: a URDF's rounded rotation (rpy="0 1.5708 0") tilts a level rail by
-#: 3.7e-6 rad, and an exact zero would leave it to roll off to 1e24 m.
+#: A joint's gravity force (or torque) below this fraction of the weight it
+#: carries (at its lever) counts as none: a URDF's rounded rotation
+#: (rpy="0 1.5708 0") tilts a level rail by 3.7e-6 rad, and asking for an
+#: exact zero left such a rail to roll off to 1e24 m.
 NO_WORK = 1e-5
 
 
@@ -25,8 +26,8 @@ def gravity_free(model: pin.Model, data: pin.Data, coordinates: Coordinates, sta
     centre of mass's distance (a revolute one). A cart's level rail, a
     Furuta pendulum's vertical arm axis, a wheel turning about its centre of
     mass, every joint at g = 0: a joint gravity acts on has no gravity
-    torque only on a set of measure zero. None for an overflowing gravity,
-    which the search then names."""
+    torque only on a set of measure zero. None is flagged when gravity
+    overflows, which the search then names."""
     rng = np.random.default_rng(1)
     g = np.linalg.norm(model.gravity.linear)
     phi, scale = [], []
