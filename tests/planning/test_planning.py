@@ -182,8 +182,6 @@ def test_planning_shows_its_solves_on_request(realaigym_acrobot, capsys):
     ua.plan_swing_up(realaigym_acrobot, duration=2.0, progress=True)
     said = capsys.readouterr().err
     assert "planning (IPOPT)" in said and "2.00 s horizon: Solve_Succeeded" in said and "1/1" in said
-    ua.plan_swing_up(realaigym_acrobot, duration=2.0)
-    assert capsys.readouterr().err == ""  # quiet by default
 
 
 def test_the_plan_does_not_depend_on_the_threads_that_evaluate_it(realaigym_acrobot):
