@@ -139,7 +139,8 @@ def test_a_plan_built_in_code_is_checked_as_a_loaded_one(plan):
 
 
 @pytest.mark.parametrize("argument, message", [(dict(weights="x"), "weights must be a PlanWeights, got 'x'"),
-                                               (dict(dynamics="x"), "dynamics must be the SymbolicDynamics")])
+                                               (dict(dynamics="x"), "dynamics must be the SymbolicDynamics"),
+                                               (dict(progress="yes"), "progress must be True, False or None")])
 def test_planning_arguments_of_the_wrong_kind_are_refused_by_name(realaigym_acrobot, argument, message):
     with pytest.raises(ua.InputError, match=message):
         ua.plan_swing_up(realaigym_acrobot, **argument)

@@ -167,6 +167,8 @@ def plan_swing_up(system: System, torque_limit=None, duration: float | None = No
     threads = thread_count(threads)
     if method not in METHODS:
         raise InputError(f"method must be one of {METHODS}, got {method!r}")
+    if progress not in (True, False, None):
+        raise InputError(f"progress must be True, False or None (on a terminal), got {progress!r}")
     q0 = system.hanging_configuration() if q0 is None else finite_vector(q0, system.n, "q0")
     v0 = np.zeros(system.n) if v0 is None else finite_vector(v0, system.n, "v0")
     goal = system.upright_configuration() if goal is None else finite_vector(goal, system.n, "goal")
