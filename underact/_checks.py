@@ -30,17 +30,17 @@ def _floats(value, copy: bool = False) -> np.ndarray:
     """``value`` as a float array, or TypeError for what numpy would convert
     although it is no quantity (:data:`_NOT_NUMBERS`); a list is looked at
     entry by entry, since numpy turns [1.0, True] into [1.0, 1.0]."""
-    arr = np.asarray(value)
     if isinstance(value, np.ndarray):
+        refused = value.dtype.kind in "bcUSVMm"
         entries = value.flat if value.dtype.kind == "O" else ()
     else:  # a list or a scalar, looked at before numpy unifies its entries
-        entries = np.asarray(value, dtype=object).flat
-    if arr.dtype.kind in "bcUSVMm" or any(isinstance(x, _NOT_NUMBERS) for x in entries):
+        refused, entries = False, np.asarray(value, dtype=object).flat
+    if refused or any(isinstance(x, _NOT_NUMBERS) for x in entries):
         raise TypeError(f"not real numbers: {value!r:.60}")
     # asarray: an unpickled array's float64 dtype is equal to numpy's own but
     # another object, which the compiled kernels' identity checks refuse;
     # asarray swaps it (astype(copy=False) and array(dtype=float) keep it)
-    floats = np.asarray(arr, dtype=float)
+    floats = np.asarray(value, dtype=float)
     return floats.copy() if copy else floats
 
 

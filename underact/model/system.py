@@ -757,7 +757,9 @@ class System:
         Raises
         ------
         ModelError
-            Gravity is zero, so no configuration is singled out.
+            Gravity is zero or does no work along any joint, so no
+            configuration is singled out; or the potential energy has no
+            maximum (a prismatic joint along gravity without limits).
         """
         if self._upright is None:
             self._upright = self._potential_extremum(sign=-1.0)
@@ -788,22 +790,27 @@ class System:
         tuple of str
             Joint names, in model order.
         """
+        return tuple(name for name, free in zip(self.joint_names, self._gravity_free_mask()) if free)
+
+    def _gravity_free_mask(self) -> np.ndarray:
+        """:meth:`gravity_free_joints` as a mask over the coordinates, found once."""
         if self._gravity_free is None:
             self._gravity_free = gravity_free(self.model, self.data, self.coordinates, self.sampling_bounds(),
                                               self.is_angle)
-        return tuple(name for name, free in zip(self.joint_names, self._gravity_free) if free)
+        return self._gravity_free
 
     def _potential_extremum(self, sign: float) -> np.ndarray:
         if not np.any(self.model.gravity.linear):
             raise ModelError(f"{self.source}: without gravity no configuration is upright or hanging (every one "
                              "is an equilibrium); give the goal and the start yourself, or load it with gravity")
-        if len(self.gravity_free_joints()) == self.n:
+        free = self._gravity_free_mask()
+        if free.all():
             raise ModelError(f"{self.source}: gravity does no work along any joint (every axis is along it), so no "
                              "configuration is upright or hanging (every one is an equilibrium); give the goal and "
                              "the start yourself")
         try:
             return potential_extremum(self.model, self.data, self.coordinates, self.sampling_bounds(),
-                                      self.search_bounds(), self.is_angle, sign, self._gravity_free)
+                                      self.search_bounds(), self.is_angle, sign, free)
         except ModelError as err:
             raise ModelError(f"{self.source}: {err}") from None
 
