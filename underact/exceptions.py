@@ -59,6 +59,5 @@ class UnderactWarning(UserWarning):
 
 
 class MeshWarning(UnderactWarning):
-    """A URDF visual's mesh is missing (the link is drawn as a rod) or lies
-    outside the URDF's folder and the package folders (an exported page
-    carries its whole file)."""
+    """A URDF visual's mesh is missing or lies outside the URDF's folder and
+    the package folders (it is not read); the link is drawn as a rod."""

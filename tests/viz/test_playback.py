@@ -276,6 +276,22 @@ def shown(request, tmp_path_factory) -> Shown:
 
 
 @browser_test
+def test_a_texture_on_a_server_is_not_fetched(tmp_path):
+    """The page's policy keeps it offline whatever its meshes name: this
+    COLLADA triangle's texture is an http:// URL (without the policy the
+    page requests it)."""
+    robot = tmp_path / "robot"
+    robot.mkdir()
+    (robot / "tri.dae").write_bytes((Path(__file__).parent / "textured_triangle.dae").read_bytes())
+    (robot / "r.urdf").write_text(BARE_URDF.replace(
+        '<link name="upper">', '<link name="upper"><visual><geometry><mesh filename="tri.dae"/></geometry></visual>'))
+    system = ua.load(robot / "r.urdf", passive=["hip"])
+    page = export_html(system, sweep(system, 0.5), tmp_path / "page.html")
+    assert "http://leak.invalid/skin.png" in str(_drawn_meshes(page))  # premise: the page carries the URL
+    assert render(page, 1500, tmp_path / "browser").requests == []
+
+
+@browser_test
 def test_page_draws_the_robot_well_in_view(shown):
     robot = changed(shown.end, shown.no_robot)
     left, top, right, bottom = bounding_box(robot)
@@ -624,10 +640,67 @@ def _mesh_outside_the_folder(tmp_path):
     return moved
 
 
-def test_a_mesh_outside_the_urdf_folder_is_warned_about(tmp_path):
-    pendulum = ua.load(_mesh_outside_the_folder(tmp_path), passive=["joint1"])
+def _drawn_meshes(page: Path) -> dict[str, bytes]:
+    """Each mesh file's contents the page carries (STL as bytes, text formats as str), by object path."""
+    meshes = {path: obj["geometries"][0]["data"] for path, obj in objects(page_commands(page)).items()
+              if obj["geometries"][0]["type"] == "_meshfile_geometry"}
+    return {path: getattr(data, "data", data) for path, data in meshes.items()}
+
+
+def test_a_mesh_outside_the_urdf_folder_is_not_read(tmp_path):
+    """No path a URDF names leaves the folders the user chose: the page does
+    not carry the file, the link is a rod, and naming the folder draws it."""
+    moved = _mesh_outside_the_folder(tmp_path)
+    pendulum = ua.load(moved, passive=["joint1"])
+    with pytest.warns(ua.MeshWarning, match=r"link2\.stl of link 'link2' lies outside the URDF's folder .* not read"):
+        meshes = _drawn_meshes(export_html(pendulum, two_modes(pendulum), tmp_path / "x.html"))
+    secret = (tmp_path / "elsewhere" / "link2.stl").read_bytes()
+    assert "/meshcat/underact/robot/joint2/link2_0" not in meshes and secret not in meshes.values()
+    assert "/meshcat/underact/robot/joint2/rod-tip" in objects(page_commands(tmp_path / "x.html"))
+    allowed = ua.load(moved, passive=["joint1"], package_dirs=[tmp_path / "elsewhere"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ua.MeshWarning)
+        meshes = _drawn_meshes(export_html(allowed, two_modes(allowed), tmp_path / "y.html"))
+    assert meshes["/meshcat/underact/robot/joint2/link2_0"] == secret
+
+
+def test_a_symlink_out_of_the_urdf_folder_is_not_followed(tmp_path):
+    moved = _mesh_outside_the_folder(tmp_path)
+    (moved.parent / "link2.stl").symlink_to(tmp_path / "elsewhere" / "link2.stl")
+    moved.write_text(moved.read_text().replace("../elsewhere/link2.stl", "link2.stl"))
+    pendulum = ua.load(moved, passive=["joint1"])
     with pytest.warns(ua.MeshWarning, match="outside the URDF's folder"):
-        export_html(pendulum, two_modes(pendulum), tmp_path / "x.html")
+        meshes = _drawn_meshes(export_html(pendulum, two_modes(pendulum), tmp_path / "x.html"))
+    assert (tmp_path / "elsewhere" / "link2.stl").read_bytes() not in meshes.values()
+
+
+def test_a_package_path_cannot_climb_out_of_its_folder(tmp_path):
+    moved = _mesh_outside_the_folder(tmp_path)
+    (tmp_path / "packages" / "robot").mkdir(parents=True)
+    moved.write_text(moved.read_text().replace("../elsewhere/link2.stl", "package://robot/../../elsewhere/link2.stl"))
+    pendulum = ua.load(moved, passive=["joint1"], package_dirs=[tmp_path / "packages"])
+    with pytest.warns(ua.MeshWarning, match="outside the URDF's folder"):
+        meshes = _drawn_meshes(export_html(pendulum, two_modes(pendulum), tmp_path / "x.html"))
+    assert (tmp_path / "elsewhere" / "link2.stl").read_bytes() not in meshes.values()
+
+
+def test_a_relative_package_folder_is_the_working_folders(tmp_path, monkeypatch):
+    (tmp_path / "packages" / "robot").mkdir(parents=True)
+    (tmp_path / "packages" / "robot" / "link2.stl").write_bytes(
+        (DOUBLE_PENDULUM.parents[1] / "meshes" / "link2.stl").read_bytes())
+    moved = _mesh_outside_the_folder(tmp_path)
+    moved.write_text(moved.read_text().replace("../elsewhere/link2.stl", "package://robot/link2.stl"))
+    monkeypatch.chdir(tmp_path)
+    pendulum = ua.load(moved, passive=["joint1"], package_dirs=["packages"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ua.MeshWarning)
+        assert "/meshcat/underact/robot/joint2/link2_0" in _drawn_meshes(export_html(pendulum, two_modes(pendulum),
+                                                                                     tmp_path / "x.html"))
+
+
+def test_a_package_folder_that_does_not_exist_is_refused(tmp_path):
+    with pytest.raises(ua.ModelError, match=re.escape(f"package folder '{tmp_path / 'nowhere'}' is not a folder")):
+        ua.load(DOUBLE_PENDULUM, passive=["joint1"], package_dirs=[tmp_path / "nowhere"])
 
 
 @pytest.mark.parametrize("bad", [dict(fps=0), dict(fps=float("nan")), dict(ghost=[0.0, 0.0, 0.0])])

@@ -92,7 +92,7 @@ def load(
                     declared_active=declared_active_joints(document.robot), gravity=gravity,
                     source=str(document.path))
     system.urdf_path = document.path
-    system.package_dirs = [*map(str, folders), *(str(p) for p in default_package_dirs() if str(p) not in folders)]
+    system.package_dirs = [*map(str, folders), *(str(p) for p in default_package_dirs() if p not in folders)]
     return system
 
 
@@ -888,16 +888,21 @@ class System:
         )
 
 
-def _folders(package_dirs) -> list:
-    """``package_dirs`` as a list of folders: one path, or an iterable of them."""
+def _folders(package_dirs) -> list[Path]:
+    """``package_dirs`` as a list of absolute folders (Pinocchio looks a
+    relative one up from its own working folder): one path, or an iterable
+    of them, each an existing folder."""
     if package_dirs is None:
         return []
     if isinstance(package_dirs, (str, os.PathLike)):
-        return [package_dirs]
+        package_dirs = [package_dirs]
     folders = list(package_dirs) if hasattr(package_dirs, "__iter__") else None
     if folders is None or not all(isinstance(p, (str, os.PathLike)) for p in folders):
         raise ModelError(f"package_dirs must be a folder or a list of folders, got {package_dirs!r}")
-    return folders
+    for folder in folders:
+        if not Path(folder).is_dir():
+            raise ModelError(f"package folder {str(folder)!r} is not a folder")
+    return [Path(folder).absolute() for folder in folders]
 
 
 def _check_gravity(gravity: float, source: str) -> float:

@@ -155,26 +155,30 @@ class MeshReport:
     ----------
     text : str
         The document with every found mesh path absolute and the visuals of
-        missing meshes removed.
+        missing and outside meshes removed.
     missing : tuple of (str, str)
         (link, mesh path as written) of every mesh that was not found.
-    outside : tuple of pathlib.Path
-        Found meshes that lie outside the URDF's folder and the package
-        folders (their files would be inlined into a shared HTML page).
+    outside : tuple of (str, pathlib.Path)
+        (link, file) of every mesh that lies outside the URDF's folder and
+        the package folders: not read (a shared HTML page would carry the
+        file), its link drawn as a rod.
     found : tuple of (str, pathlib.Path)
-        (link, file) of every mesh that was found.
+        (link, file) of every mesh that was found inside them.
     """
 
     text: str
     missing: tuple[tuple[str, str], ...]
-    outside: tuple[Path, ...]
+    outside: tuple[tuple[str, Path], ...]
     found: tuple[tuple[str, Path], ...] = ()
 
 
 def resolve_meshes(document: UrdfDocument, package_dirs: Sequence[str | Path]) -> MeshReport:
     """Find the file of every visual mesh: ``package://NAME/rest`` in
     ``package_dirs`` (each a folder holding package folders), other paths as
-    the normalized document has them (absolute)."""
+    the normalized document has them (absolute). A mesh whose file (symlinks
+    followed) lies outside the URDF's folder and the package folders is
+    left out like a missing one: no path a URDF names leaves the folders
+    the user chose."""
     robot = ET.fromstring(document.text)
     roots = [document.folder.resolve(), *(Path(p).resolve() for p in package_dirs)]
     missing, outside, meshes = [], [], []
@@ -189,12 +193,13 @@ def resolve_meshes(document: UrdfDocument, package_dirs: Sequence[str | Path]) -
                 missing.append((link.get("name", ""), written))
                 link.remove(visual)
                 continue
+            if not any(found.resolve().is_relative_to(root) for root in roots):  # resolve: symlinks too
+                outside.append((link.get("name", ""), found))
+                link.remove(visual)  # never read: a page would carry the file
+                continue
             mesh.set("filename", str(found))
             meshes.append((link.get("name", ""), found))
-            if not any(found.resolve().is_relative_to(root) for root in roots):
-                outside.append(found)
-    return MeshReport(ET.tostring(robot, encoding="unicode"), tuple(missing), tuple(dict.fromkeys(outside)),
-                      tuple(meshes))
+    return MeshReport(ET.tostring(robot, encoding="unicode"), tuple(missing), tuple(outside), tuple(meshes))
 
 
 def build_visual_model(model: pin.Model, text: str, package_dirs: Sequence[str | Path],

@@ -404,7 +404,7 @@ def check_visuals(system: System) -> MeshReport | None:
 
     A missing mesh is warned about (a :class:`~underact.exceptions.MeshWarning`)
     with its path (the link is drawn as a rod); so is a mesh outside the URDF's folder and the package folders,
-    whose file an exported page inlines. A mesh of a format playback cannot
+    which is not read (an exported page would carry its file). A mesh of a format playback cannot
     draw is an error.
 
     Parameters
@@ -440,9 +440,11 @@ def _checked_visuals(system: System) -> tuple[MeshReport, pin.GeometryModel] | N
     for link, mesh in report.missing:
         warnings.warn(f"{system.urdf_path}: mesh {mesh} of link {link!r} not found (package:// paths are looked "
                       f"up in {system.package_dirs}); the link is drawn as a rod", MeshWarning, stacklevel=4)
-    for mesh in report.outside:
-        warnings.warn(f"{system.urdf_path}: mesh {mesh} lies outside the URDF's folder and the package folders; "
-                      "an exported page carries its whole file", MeshWarning, stacklevel=4)
+    for link, mesh in report.outside:
+        warnings.warn(f"{system.urdf_path}: mesh {mesh} of link {link!r} lies outside the URDF's folder and the "
+                      f"package folders {[str(p) for p in system.package_dirs]}; it is not read (a page would carry "
+                      "the file) and the link is drawn as a rod: pass its folder as a package folder to draw it",
+                      MeshWarning, stacklevel=4)
     return report, build_visual_model(system.model, report.text, system.package_dirs, system.urdf_path)
 
 
@@ -454,7 +456,7 @@ def _visual_bodies(system: System) -> tuple[list[_Body], set[int]]:
         return [], set()
     report, visuals = checked
     model = system.model
-    bare = {model.frames[model.getFrameId(link)].parentJoint for link, _ in report.missing
+    bare = {model.frames[model.getFrameId(link)].parentJoint for link, _ in report.missing + report.outside
             if model.existFrame(link)}
     return [_visual_body(visual, system.urdf_path) for visual in visuals.geometryObjects], bare
 
@@ -556,6 +558,7 @@ _PAGE = """<!DOCTYPE html>
 <html>
 <head>
 <meta charset="utf-8">
+<meta http-equiv="Content-Security-Policy" content="{policy}">
 <title>{title}</title>
 <style>body {{ margin: 0; }} #meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}</style>
 </head>
@@ -576,6 +579,12 @@ for (const command of JSON.parse(document.getElementById("underact-commands").te
 """
 
 
+#: Nothing from outside the page (a mesh file may name a texture on a
+#: server): the viewer and the commands are inline, and its images data: or
+#: blob: URLs it makes.
+_POLICY = "default-src 'none'; script-src 'unsafe-inline'; style-src 'unsafe-inline'; img-src data: blob:"
+
+
 class _Page:
     """Stands in for meshcat's server connection: keeps every command, then
     writes them with the viewer into one page."""
@@ -587,8 +596,8 @@ class _Page:
         self.commands.append(b64encode(umsgpack.packb(command.lower())).decode("ascii"))
 
     def html(self, title: str) -> str:
-        return _PAGE.format(title=html.escape(title), viewer=_VIEWER_JS.read_text(encoding="utf-8"),
-                            commands=json.dumps(self.commands))
+        return _PAGE.format(title=html.escape(title), policy=_POLICY,
+                            viewer=_VIEWER_JS.read_text(encoding="utf-8"), commands=json.dumps(self.commands))
 
 
 # -- helpers -----------------------------------------------------------
