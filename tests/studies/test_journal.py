@@ -1,10 +1,12 @@
-"""The job journal: one writer at a time, whole lines, damaged lines skipped
-and reported, another job's journal refused by name."""
+"""The job journal: one writer at a time, whole lines, damaged or edited
+lines skipped and reported, another job's journal refused by name."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import multiprocessing
+import os
 import subprocess
 import sys
 
@@ -14,6 +16,12 @@ import underact as ua
 from underact.studies.journal import Journal
 
 HEADER = {"job": "test", "settings": [1, 2]}
+
+
+def entry_line(key: str, result) -> bytes:
+    """A whole entry as a job writes it, its check the SHA-256 of the canonical JSON of [key, result]."""
+    check = hashlib.sha256(json.dumps([key, result], sort_keys=True).encode()).hexdigest()
+    return (json.dumps({"key": key, "result": result, "check": check}) + "\n").encode()
 
 
 def _hold(path, ready, release):
@@ -48,14 +56,61 @@ def test_damaged_lines_are_skipped_and_reported_and_the_rest_resumes(tmp_path):
     with Journal(path, HEADER) as journal:
         journal.record("a", 1)
     with path.open("ab") as handle:
-        handle.write(b'{"key": "b", "result": 2}\n{"key": "c"}\n{"key": "d", "result": "\xff"}\n')
-        handle.write(b'{"key": "e", "result": 5}\n{"key": "f", "res')  # the last line cut short
-    with pytest.warns(ua.UnderactWarning, match=r"skipped 3 damaged line\(s\) \[4, 5, 7\]"):
+        handle.write(entry_line("b", 2) + b'{"key": "c"}\n{"key": "d", "result": "\xff"}\n')
+        handle.write(entry_line("e", 5) + b'{"key": "f", "res')  # the last line cut short
+    with pytest.warns(ua.UnderactWarning, match=r"skipped 3 damaged or edited line\(s\) \[4, 5, 7\]"):
         with Journal(path, HEADER) as journal:
             assert journal.done == {"a": 1, "b": 2, "e": 5}
             journal.record("f", 6)  # lands on a line of its own, not glued to the cut one
     with pytest.warns(ua.UnderactWarning), Journal(path, HEADER) as journal:
         assert journal.done == {"a": 1, "b": 2, "e": 5, "f": 6}
+
+
+def test_an_edited_or_unchecked_entry_is_run_again(tmp_path):
+    """A result changed by hand (a failure made a success) no longer matches its check."""
+    path = tmp_path / "runs.jsonl"
+    with Journal(path, HEADER) as journal:
+        journal.record("a", {"success": False, "error": 0.7})
+        journal.record("b", {"success": False, "error": 0.2})
+    lines = path.read_bytes().splitlines(keepends=True)
+    assert lines[1] == entry_line("a", {"success": False, "error": 0.7})  # the check is the documented hash
+    lines[1] = lines[1].replace(b'"success": false', b'"success": true')
+    path.write_bytes(b"".join(lines) + b'{"key": "c", "result": 3}\n')  # no check at all
+    with pytest.warns(ua.UnderactWarning, match=r"skipped 2 damaged or edited line\(s\) \[2, 4\]"):
+        with Journal(path, HEADER) as journal:
+            assert journal.done == {"b": {"success": False, "error": 0.2}}
+
+
+def test_a_line_nested_past_pythons_stack_is_a_damaged_line(tmp_path):
+    path = tmp_path / "runs.jsonl"
+    with Journal(path, HEADER) as journal:
+        journal.record("a", 1)
+    with path.open("ab") as handle:
+        handle.write(b"[" * 100_000 + b"\n")
+    with pytest.warns(ua.UnderactWarning, match=r"skipped 1 damaged or edited line\(s\) \[3\]"):
+        with Journal(path, HEADER) as journal:
+            assert journal.done == {"a": 1}
+    path.write_bytes(b"[" * 100_000 + b"\n")
+    with pytest.raises(ua.InputError, match="is not a journal"):
+        Journal(path, HEADER)
+
+
+def test_a_symbolic_link_is_not_followed_out_of_the_folder(tmp_path):
+    elsewhere = tmp_path / "elsewhere.jsonl"
+    link = tmp_path / "out" / "runs.jsonl"
+    link.parent.mkdir()
+    link.symlink_to(elsewhere)  # dangling: opening it would create the file it names
+    with pytest.raises(ua.InputError, match=f"journal {link} is a symbolic link"):
+        Journal(link, HEADER)
+    assert not elsewhere.exists()
+
+
+def test_a_short_write_is_an_error_naming_the_journal(tmp_path, monkeypatch):
+    path = tmp_path / "runs.jsonl"
+    with Journal(path, HEADER) as journal:
+        monkeypatch.setattr(os, "write", lambda fd, data: len(data) // 2)
+        with pytest.raises(OSError, match=f"cannot write to the journal {path}: only"):
+            journal.record("a", 1)
 
 
 @pytest.mark.parametrize("first", [b"not json\n", b'{"key": "x", "result": 1}\n', b"\xff\xfe\n", b"no newline"])

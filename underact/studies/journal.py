@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import errno
 import fcntl
+import hashlib
 import json
 import os
 import warnings
@@ -23,11 +25,13 @@ class Journal:
 
     Opening an existing file resumes it: its results are in :attr:`done`. A
     file written for another job (a different header) is refused by name; a
-    damaged line (cut short, not UTF-8, not an entry) is skipped and reported
+    damaged line (cut short, not UTF-8, not an entry, or edited: each entry
+    carries a SHA-256 check of its key and result) is skipped and reported
     in a warning, and its item runs again. One process writes a journal at a
     time: a second job opening it while the first runs is refused. Each
-    entry is appended as one whole line. Use it as a context manager (or
-    call :meth:`close`) to release the file.
+    entry is appended as one whole line. The journal is a plain file: a
+    symbolic link in its place is refused (it would write elsewhere). Use it
+    as a context manager (or call :meth:`close`) to release the file.
 
     Parameters
     ----------
@@ -47,8 +51,11 @@ class Journal:
             raise InputError(f"journal {self.path} is a folder; give the journal file's path")
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND, 0o666)
+            self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW, 0o666)
         except OSError as err:
+            if err.errno == errno.ELOOP:
+                raise InputError(f"journal {self.path} is a symbolic link; a journal is written only as a plain "
+                                 "file where you chose (remove the link or choose another file)") from None
             raise InputError(f"cannot open the journal {self.path}: {err.strerror or err}") from None
         try:
             self._lock()
@@ -71,7 +78,7 @@ class Journal:
         lines = self.path.read_bytes().split(b"\n")
         try:
             header = json.loads(lines[0].decode("utf-8")).get("header")
-        except (UnicodeDecodeError, ValueError, AttributeError):
+        except (UnicodeDecodeError, ValueError, AttributeError, RecursionError):
             header = None
         if header is None:
             raise InputError(f"{self.path} is not a journal (its first line is not a job header); remove it "
@@ -90,7 +97,7 @@ class Journal:
             else:
                 self.done[entry["key"]] = entry["result"]
         if damaged:
-            warnings.warn(f"{self.path}: skipped {len(damaged)} damaged line(s) {damaged[:10]}; "
+            warnings.warn(f"{self.path}: skipped {len(damaged)} damaged or edited line(s) {damaged[:10]}; "
                           "their items run again", UnderactWarning, stacklevel=3)
 
     def record(self, key: str, result) -> None:
@@ -104,10 +111,17 @@ class Journal:
             Its result (JSON-able).
         """
         self.done[key] = result
-        self._append({"key": key, "result": result})
+        self._append({"key": key, "result": result, "check": _check(key, result)})
 
     def _append(self, entry: Mapping) -> None:
-        os.write(self._fd, (json.dumps(entry) + "\n").encode("utf-8"))  # one write: one whole line
+        line = (json.dumps(entry) + "\n").encode("utf-8")
+        try:
+            written = os.write(self._fd, line)  # one write: one whole line
+        except OSError as err:
+            raise OSError(err.errno, f"cannot write to the journal {self.path}: {err.strerror}") from None
+        if written != len(line):  # a full disk may take part of it: the next open skips the cut line
+            raise OSError(errno.ENOSPC, f"cannot write to the journal {self.path}: only {written} of "
+                                        f"{len(line)} bytes of an entry were written (is the disk full?)")
 
     def close(self) -> None:
         """Release the file (another job may open it then)."""
@@ -145,14 +159,21 @@ def open_journal(path: str | Path | None, header: Mapping) -> AbstractContextMan
 
 
 def _entry(line: bytes) -> dict | None:
-    """A journal entry ``{"key": str, "result": ...}``, or None for a damaged line."""
+    """A journal entry ``{"key": str, "result": ..., "check": str}``, or None
+    for a damaged or edited line."""
     try:
         entry = json.loads(line.decode("utf-8"))
-    except (UnicodeDecodeError, ValueError):
+        if not isinstance(entry, dict) or not isinstance(entry.get("key"), str) or "result" not in entry:
+            return None
+        return entry if entry.get("check") == _check(entry["key"], entry["result"]) else None
+    except (UnicodeDecodeError, ValueError, RecursionError):  # RecursionError: nesting deeper than Python's stack
         return None
-    if not isinstance(entry, dict) or not isinstance(entry.get("key"), str) or "result" not in entry:
-        return None
-    return entry
+
+
+def _check(key: str, result) -> str:
+    """SHA-256 of an entry's key and result as canonical JSON (a JSON round
+    trip gives the same text back)."""
+    return hashlib.sha256(json.dumps([key, result], sort_keys=True).encode("utf-8")).hexdigest()
 
 
 def jsonable(obj):
