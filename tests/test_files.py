@@ -57,6 +57,24 @@ def test_an_interrupted_write_keeps_the_old_file(tmp_path):
     assert path.read_text() == "old" and len(list(tmp_path.iterdir())) == 1
 
 
+def test_a_rewrite_keeps_the_old_files_permissions(tmp_path):
+    path = run(5).save(tmp_path / "run.csv")
+    path.chmod(0o600)
+    run(6).save(path)
+    assert (path.stat().st_mode & 0o777, len(ua.Trajectory.load(path))) == (0o600, 6)
+
+
+def test_a_read_only_file_is_not_replaced(tmp_path, monkeypatch):
+    path = run(5).save(tmp_path / "run.csv")
+    path.chmod(0o444)
+    if os.geteuid() == 0:  # root may write any file: ask as a user would
+        access = os.access
+        monkeypatch.setattr(os, "access", lambda p, mode: access(p, mode) and not (Path(p) == path and mode & os.W_OK))
+    with pytest.raises(ua.InputError, match=f"cannot write {path}: the file is read-only"):
+        run(6).save(path)
+    assert len(ua.Trajectory.load(path)) == 5
+
+
 def test_a_csv_cut_short_is_refused_on_load(tmp_path):
     path = run(2000).save(tmp_path / "run.csv")
     text = path.read_text()

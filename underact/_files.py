@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import stat
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -91,6 +92,8 @@ def output_path(path, suffixes: tuple[str, ...] = (), creates_folders: bool = Fa
         raise InputError(f"cannot write {path}: folder {folder} does not exist")
     if not os.access(folder, os.W_OK):
         raise InputError(f"cannot write {path}: folder {folder} is not writable")
+    if path.is_file() and not path.is_symlink() and not os.access(path, os.W_OK):
+        raise InputError(f"cannot write {path}: the file is read-only")  # a rename would replace it all the same
     return path
 
 
@@ -120,11 +123,19 @@ def atomic_write(path: Path, binary: bool = False) -> Iterator[IO]:
             yield handle
             handle.flush()
             os.fsync(handle.fileno())
-        os.chmod(handle.name, 0o666 & ~_UMASK)  # as a plain open() would have made it
+        os.chmod(handle.name, _mode_of(path))
         os.replace(handle.name, path)
     except BaseException:
         Path(handle.name).unlink(missing_ok=True)
         raise
+
+
+def _mode_of(path: Path) -> int:
+    """The permissions a plain ``open(path, "w")`` would leave: the old
+    file's own, else the umask's."""
+    if path.is_file() and not path.is_symlink():  # a symlink is replaced, not followed
+        return stat.S_IMODE(path.stat().st_mode)
+    return 0o666 & ~_UMASK
 
 
 def check_size(path: Path, limit: int | None = None) -> int:
