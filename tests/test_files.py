@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -165,6 +166,33 @@ def test_an_npz_that_unpacks_past_the_limit_is_refused_before_it_is_read(tmp_pat
     monkeypatch.setenv("UNDERACT_MAX_FILE_BYTES", "1000000")
     with pytest.raises(ua.InputError, match="unpacks to .* over the 1000000-byte limit"):
         ua.Trajectory.load(path)
+
+
+def test_an_array_header_declaring_more_than_its_data_is_refused_before_allocating(tmp_path):
+    """A header is text: (10**11,) float64 would be an 800 GB allocation."""
+    path = run(5).save(tmp_path / "run.npz")
+    with zipfile.ZipFile(path) as archive:
+        members = {info.filename: archive.read(info) for info in archive.infolist()}
+    header = members["t.npy"][:128].decode("latin-1")
+    lying = header.replace("(5,)", "(100000000000,)").replace(" " * 11 + "\n", "\n")  # the padding keeps 128 bytes
+    assert len(lying) == 128 and lying.endswith("\n")
+    members["t.npy"] = lying.encode("latin-1") + members["t.npy"][128:]
+    with zipfile.ZipFile(tmp_path / "lying.npz", "w") as archive:
+        for name, data in members.items():
+            archive.writestr(name, data)
+    with pytest.raises(ua.InputError, match=r"lying.npz: array 't' declares shape \(100000000000,\) of float64, "
+                                            r"more data than the file holds"):
+        ua.Trajectory.load(tmp_path / "lying.npz")
+
+
+def test_an_edited_trajectory_does_not_replace_a_saved_one(tmp_path):
+    path = run(5).save(tmp_path / "run.npz")
+    before = path.read_bytes()
+    edited = run(5)
+    edited.q[3, 0] = np.nan
+    with pytest.raises(ua.InputError, match=r"trajectory q is not finite at sample 3"):
+        edited.save(path)
+    assert path.read_bytes() == before
 
 
 def test_complex_and_non_boolean_values_are_refused(tmp_path):

@@ -9,7 +9,8 @@ written as, atomic writes, size limits on what is read, and safe names.
   interrupted write leaves the old file as it was.
 - :func:`check_size` refuses files larger than a limit before they are read
   (:data:`MAX_READ_BYTES`, overridable per call or with the environment
-  variable ``UNDERACT_MAX_FILE_BYTES``).
+  variable ``UNDERACT_MAX_FILE_BYTES``); :func:`read_npz` holds an
+  ``.npz`` file's contents to it before unpacking them.
 - :func:`safe_name` turns a name read from a file (a robot's name) into one
   path component, so no path taken from a file's contents leaves the folder
   the user chose.
@@ -18,18 +19,23 @@ written as, atomic writes, size limits on what is read, and safe names.
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import stat
 import tempfile
+import zipfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import IO
 
+import numpy as np
+
 from .exceptions import InputError
 
-__all__ = ["output_path", "suffix_choices", "atomic_write", "write_json", "check_size", "read_limit", "safe_name",
+__all__ = ["output_path", "suffix_choices", "atomic_write", "write_json", "check_size", "read_npz", "read_limit",
+           "safe_name",
            "MAX_READ_BYTES", "TRAJECTORY_SUFFIXES", "FIGURE_SUFFIXES", "PAGE_SUFFIXES"]
 
 #: What each writer writes, here so a command can check an output before it
@@ -160,6 +166,64 @@ def check_size(path: Path, limit: int | None = None) -> int:
         raise InputError(f"{path} is {size} bytes, over the {limit}-byte limit on files underact reads; "
                          "raise it with the environment variable UNDERACT_MAX_FILE_BYTES")
     return size
+
+
+def read_npz(path: Path, names: tuple[str, ...], limit: int | None = None) -> dict[str, np.ndarray]:
+    """The arrays ``names`` of an ``.npz`` file, without pickles, checked
+    before anything is unpacked.
+
+    A few compressed MB can unpack to GB, and an array's header can declare
+    any shape whatever its data: the file's unpacked size is held to
+    ``limit`` (default :func:`read_limit`) and each array's declared size
+    to the data its member holds, so a bad file is refused instead of
+    allocating what it declares.
+
+    Parameters
+    ----------
+    path
+        The file.
+    names
+        The arrays to read.
+    limit
+        Largest unpacked size accepted, in bytes.
+
+    Returns
+    -------
+    dict
+        name -> array.
+
+    Raises
+    ------
+    InputError
+        Contents past ``limit`` or an array declaring more data than its
+        member holds, naming the file.
+    ValueError, KeyError, OSError, zipfile.BadZipFile
+        Not an ``.npz`` holding ``names`` (the caller says what it expected).
+    """
+    limit = read_limit() if limit is None else int(limit)
+    with zipfile.ZipFile(path) as archive:
+        unpacked = sum(info.file_size for info in archive.infolist())
+        if unpacked > limit:
+            raise InputError(f"{path} unpacks to {unpacked} bytes, over the {limit}-byte limit on files underact "
+                             "reads; raise it with the environment variable UNDERACT_MAX_FILE_BYTES")
+        for name in names:
+            info = archive.getinfo(f"{name}.npy")
+            with archive.open(info) as member:
+                shape, _, dtype = _array_header(member)
+            if math.prod(shape) * dtype.itemsize > info.file_size:
+                raise InputError(f"{path}: array {name!r} declares shape {shape} of {dtype}, more data than the "
+                                 f"file holds ({info.file_size} bytes): the file is damaged")
+    with np.load(path, allow_pickle=False) as data:
+        return {name: data[name] for name in names}
+
+
+def _array_header(member: IO[bytes]) -> tuple[tuple[int, ...], bool, np.dtype]:
+    version = np.lib.format.read_magic(member)
+    if version == (1, 0):
+        return np.lib.format.read_array_header_1_0(member)
+    if version == (2, 0):
+        return np.lib.format.read_array_header_2_0(member)
+    raise ValueError(f".npy format version {version} (underact writes 1.0)")
 
 
 def read_limit(default: int = MAX_READ_BYTES) -> int:

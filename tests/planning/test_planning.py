@@ -4,6 +4,7 @@ within the limit, passive joints unactuated, and end upright at rest."""
 
 from __future__ import annotations
 
+import copy
 import json
 import re
 
@@ -114,7 +115,12 @@ def test_a_foreign_file_is_not_a_plan(tmp_path):
     (lambda arrays, meta: meta.update(success="false"), "success must be true or false"),
     (lambda arrays, meta: arrays.update(q=arrays["q"] + 0j), "q holds complex128 values"),
     (lambda arrays, meta: arrays.update(t=arrays["t"] * 1.5), "times must run every step"),
-    (lambda arrays, meta: meta.update(step="x"), "could not convert string to float: 'x'"),
+    (lambda arrays, meta: meta.update(step="0.002"), "step must be a number, got '0.002'"),
+    (lambda arrays, meta: meta.update(iterations=float("inf")), "iterations must be a whole number >= 0, got inf"),
+    (lambda arrays, meta: meta.update(iterations=3.7), "iterations must be a whole number >= 0, got 3.7"),
+    (lambda arrays, meta: meta.update(status={"code": 0}), "status must be text"),
+    (lambda arrays, meta: meta.update(costs={"effort": "1"}), "costs must map the cost's terms to numbers"),
+    (lambda arrays, meta: meta.update(joint_names=[[[["x"]]]]), "joint_names must be a list of joint names"),
 ])
 def test_a_file_that_does_not_describe_a_plan_is_refused(plan, tmp_path, edit, message):
     """Each an edit of a saved plan that loaded before, then did nothing or
@@ -126,6 +132,24 @@ def test_a_file_that_does_not_describe_a_plan_is_refused(plan, tmp_path, edit, m
     np.savez(tmp_path / "edited.npz", **arrays, meta=np.array(json.dumps(meta)))
     with pytest.raises(ua.InputError, match=f"edited.npz: not a plan written by SwingUpPlan.save .*{message}"):
         ua.SwingUpPlan.load(tmp_path / "edited.npz")
+
+
+def test_metadata_nested_past_pythons_stack_is_refused_by_name(plan, tmp_path):
+    with np.load(plan.save(tmp_path / "plan.npz")) as data:
+        arrays = {name: data[name] for name in ("t", "q", "v", "tau")}
+    np.savez(tmp_path / "deep.npz", **arrays, meta=np.array("[" * 100_000))
+    with pytest.raises(ua.InputError, match="deep.npz: not a plan written by SwingUpPlan.save"):
+        ua.SwingUpPlan.load(tmp_path / "deep.npz")
+
+
+def test_an_edited_plan_does_not_replace_a_saved_one(plan, tmp_path):
+    path = plan.save(tmp_path / "plan.npz")
+    before = path.read_bytes()
+    edited = copy.deepcopy(plan)
+    edited.tau[3, 0] = np.inf
+    with pytest.raises(ua.InputError, match=re.escape("plan tau holds a non-finite value (inf at index (3, 0))")):
+        edited.save(path)
+    assert path.read_bytes() == before
 
 
 def test_a_plan_built_in_code_is_checked_as_a_loaded_one(plan):

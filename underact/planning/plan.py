@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .._checks import is_real_number
-from .._files import atomic_write, check_size, output_path, read_limit
+from .._files import atomic_write, check_size, output_path, read_npz
 from ..exceptions import InputError
 
 __all__ = ["SwingUpPlan"]
@@ -121,8 +121,15 @@ class SwingUpPlan:
         -------
         pathlib.Path
             ``path``.
+
+        Raises
+        ------
+        InputError
+            A plan that fails :meth:`check`, another suffix, or a folder
+            that cannot be written.
         """
         path = output_path(path, (".npz",))
+        self.check()  # its arrays may have been edited since: a bad plan does not replace a good file
         meta = {"joint_names": list(self.joint_names), "active_joints": list(self.active_joints), "step": self.step,
                 "node_step": self.node_step, "success": self.success, "status": self.status, "cost": self.cost,
                 "costs": self.costs, "iterations": self.iterations, "solve_time": self.solve_time}
@@ -157,19 +164,21 @@ class SwingUpPlan:
             raise InputError(f"plan file not found: {path}")
         check_size(path)
         try:
-            with zipfile.ZipFile(path) as archive:
-                if sum(info.file_size for info in archive.infolist()) > read_limit():
-                    raise InputError(f"{path} unpacks past the limit on files underact reads")
-            with np.load(path, allow_pickle=False) as data:
-                arrays = {name: _real_array(data[name], name) for name in _ARRAYS}
-                meta = json.loads(str(data["meta"]))
-            plan = cls(**arrays, joint_names=_names(meta, "joint_names"), active_joints=_names(meta, "active_joints"),
-                       step=float(meta["step"]), node_step=float(meta["node_step"]),
-                       success=_flag(meta, "success"), status=str(meta["status"]), cost=float(meta["cost"]),
-                       costs=dict(meta["costs"]), iterations=int(meta["iterations"]),
-                       solve_time=float(meta["solve_time"]))
-        except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile) as err:  # InputError is a ValueError
+            contents = read_npz(path, (*_ARRAYS, "meta"))
+        except InputError:
+            raise
+        except (OSError, ValueError, KeyError, zipfile.BadZipFile) as err:
             raise InputError(f"{path}: not a plan written by SwingUpPlan.save ({err})") from None
+        try:
+            arrays = {name: _real_array(contents[name], name) for name in _ARRAYS}
+            meta = json.loads(str(contents["meta"]))
+            plan = cls(**arrays, joint_names=_names(meta, "joint_names"), active_joints=_names(meta, "active_joints"),
+                       step=_number(meta, "step"), node_step=_number(meta, "node_step"),
+                       success=_flag(meta, "success"), status=_text(meta, "status"), cost=_number(meta, "cost"),
+                       costs=_costs(meta), iterations=_count(meta, "iterations"),
+                       solve_time=_number(meta, "solve_time"))
+        except (ValueError, KeyError, TypeError, OverflowError, RecursionError) as err:  # InputError is a ValueError
+            raise InputError(f"{path}: not a plan written by SwingUpPlan.save ({err or type(err).__name__})") from None
         return plan
 
     def mismatch(self, system) -> float:
@@ -214,8 +223,12 @@ class SwingUpPlan:
         K, n, m = len(self.t), len(self.joint_names), len(self.active_joints)
         for name, shape in (("t", (K,)), ("q", (K, n)), ("v", (K, n)), ("tau", (K, m))):
             value = getattr(self, name)
-            if value.shape != shape or not np.all(np.isfinite(value)):
-                raise InputError(f"plan {name} has shape {value.shape}, expected {shape} of finite numbers")
+            if value.shape != shape:
+                raise InputError(f"plan {name} has shape {value.shape}, expected {shape}")
+            if not np.all(np.isfinite(value)):
+                bad = np.argwhere(~np.isfinite(value))[0]
+                raise InputError(f"plan {name} holds a non-finite value ({value[tuple(bad)]} at index "
+                                 f"{tuple(bad.tolist())})")
         for name in ("step", "node_step"):
             value = getattr(self, name)
             if not (is_real_number(value) and np.isfinite(value) and value > 0):
@@ -244,6 +257,32 @@ def _names(meta: dict, key: str) -> tuple[str, ...]:
     if not isinstance(names, list) or not all(isinstance(name, str) and name for name in names):
         raise ValueError(f"{key} must be a list of joint names, got {names!r}")
     return tuple(names)
+
+
+def _number(meta: dict, key: str) -> float:
+    """A number of the plan's metadata (a JSON number: not a string, not true/false)."""
+    if not is_real_number(meta[key]):
+        raise ValueError(f"{key} must be a number, got {meta[key]!r}")
+    return float(meta[key])
+
+
+def _count(meta: dict, key: str) -> int:
+    if not isinstance(meta[key], int) or isinstance(meta[key], bool) or meta[key] < 0:
+        raise ValueError(f"{key} must be a whole number >= 0, got {meta[key]!r}")
+    return meta[key]
+
+
+def _text(meta: dict, key: str) -> str:
+    if not isinstance(meta[key], str):
+        raise ValueError(f"{key} must be text, got {meta[key]!r}")
+    return meta[key]
+
+
+def _costs(meta: dict) -> dict[str, float]:
+    costs = meta["costs"]
+    if not isinstance(costs, dict) or not all(is_real_number(value) for value in costs.values()):
+        raise ValueError(f"costs must map the cost's terms to numbers, got {costs!r}")
+    return {name: float(value) for name, value in costs.items()}
 
 
 def _flag(meta: dict, key: str) -> bool:

@@ -11,7 +11,7 @@ import numpy as np
 
 from .._checks import real_array
 from .._files import TRAJECTORY_SUFFIXES as SUFFIXES  # what Trajectory.save writes
-from .._files import atomic_write, check_size, output_path, read_limit
+from .._files import atomic_write, check_size, output_path, read_npz
 from ..exceptions import InputError
 
 __all__ = ["Trajectory"]
@@ -171,9 +171,12 @@ class Trajectory:
         Raises
         ------
         InputError
-            Another suffix, a folder, or a folder that cannot be written.
+            A trajectory that fails :meth:`check` (its arrays edited since it
+            was made), another suffix, a folder, or a folder that cannot be
+            written.
         """
         path = output_path(path, SUFFIXES)
+        self.check()  # a bad trajectory does not replace a good file
         try:
             if path.suffix.lower() == ".npz":
                 with atomic_write(path, binary=True) as handle:
@@ -235,14 +238,9 @@ class Trajectory:
     @classmethod
     def _read_npz(cls, path: Path, max_bytes: int | None) -> Trajectory:
         try:
-            with zipfile.ZipFile(path) as archive:  # a few compressed MB can unpack to GB: ask first
-                unpacked = sum(info.file_size for info in archive.infolist())
-            limit = read_limit() if max_bytes is None else int(max_bytes)
-            if unpacked > limit:
-                raise InputError(f"{path} unpacks to {unpacked} bytes, over the {limit}-byte limit on files "
-                                 "underact reads; raise it with the environment variable UNDERACT_MAX_FILE_BYTES")
-            with np.load(path, allow_pickle=False) as data:
-                arrays = {key: data[key] for key in _NPZ_KEYS}
+            arrays = read_npz(path, _NPZ_KEYS, max_bytes)
+        except InputError:
+            raise
         except (OSError, ValueError, KeyError, zipfile.BadZipFile) as err:
             raise InputError(f"{path}: not a trajectory file written by Trajectory.save ({err})") from None
         for key in ("joint_names", "active_joints"):
