@@ -180,6 +180,14 @@ def test_a_failed_swing_up_names_the_limit_it_ran_under_the_urdfs_included(capsy
     assert capsys.readouterr().err.strip().endswith("did not swing up and balance within 3.5 s")
 
 
+def test_an_output_may_not_overwrite_what_the_command_reads(tmp_path):
+    (tmp_path / "in.npz").write_bytes(b"the input, kept")
+    done = underact("swingup", "acrobot", "--method", "optimized", "--plan", "in.npz", "--csv", "./in.npz",
+                    cwd=tmp_path)
+    assert done.returncode == 2 and f"names {tmp_path / 'in.npz'}, which the command reads" in done.stderr
+    assert (tmp_path / "in.npz").read_bytes() == b"the input, kept"
+
+
 def test_an_output_of_an_unknown_kind_is_refused_before_the_run(tmp_path):
     done = underact("swingup", URDF / "acrobot.urdf", "--duration", "100", "--plot", tmp_path / "run.jpg")
     assert done.returncode == 2 and "argument --plot: use .png, .svg or .pdf, got" in done.stderr

@@ -80,7 +80,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "URDF's <limit effort> when it gives one for every active joint, else none)")
     swing.add_argument("--offset", type=_finite, default=0.0, metavar="RAD",
                        help="start this far from hanging rest in every joint (default: 0)")
-    swing.add_argument("--csv", type=_file(*TRAJECTORY_SUFFIXES), metavar="PATH", help="write the trajectory as CSV")
+    swing.add_argument("--csv", type=_file(*TRAJECTORY_SUFFIXES), metavar="PATH",
+                       help="write the trajectory (CSV, or NumPy's .npz by the suffix)")
     swing.add_argument("--plot", type=_file(*FIGURE_SUFFIXES), metavar="PATH",
                        help="write a time-history figure (.png/.svg/.pdf)")
     swing.add_argument("--html", type=_file(*PAGE_SUFFIXES), metavar="PATH",
@@ -332,6 +333,9 @@ def run_swingup(args) -> int:
     return 0
 
 
+#: The options naming files a command reads, which no output may overwrite.
+_INPUTS = ("urdf", "trajectory", "plan", "gains")
+
 #: Each output option, the suffixes its writer takes, and whether the writer
 #: makes missing folders (a journal does).
 _OUTPUTS = (("csv", TRAJECTORY_SUFFIXES, False), ("plot", FIGURE_SUFFIXES, False), ("html", PAGE_SUFFIXES, False),
@@ -340,17 +344,27 @@ _OUTPUTS = (("csv", TRAJECTORY_SUFFIXES, False), ("plot", FIGURE_SUFFIXES, False
 
 def _check_outputs(args) -> None:
     """Each output a command will write, checked by the function its writer
-    uses (an empty path included), and no two of them on one file."""
+    uses (an empty path included), no two of them on one file and none on
+    a file the command reads."""
+    inputs = {Path(getattr(args, option)).resolve(): option for option in _INPUTS
+              if isinstance(getattr(args, option, None), str)}
     files = {}
     for option, suffixes, creates_folders in _OUTPUTS:
         if getattr(args, option, None) is not None:
             path = output_path(getattr(args, option), suffixes, creates_folders).resolve()
+            flag = f"--{option.replace('_', '-')}"
+            if path in inputs:
+                raise UsageError(f"{flag} names {path}, which the command reads ({_input_name(inputs[path])}); "
+                                 "write the output to another file")
             if path in files:
-                raise UsageError(f"--{files[path]} and --{option.replace('_', '-')} both name {path}; "
-                                 "give each output its own file")
+                raise UsageError(f"--{files[path]} and {flag} both name {path}; give each output its own file")
             files[path] = option.replace("_", "-")
     if getattr(args, "figures", None) is not None:  # a folder the runs fill, made if missing
         output_path(Path(args.figures) / "figure.png", (".png",), creates_folders=True)
+
+
+def _input_name(option: str) -> str:
+    return option.upper() if option in ("urdf", "trajectory") else f"--{option}"
 
 
 def run_realaigym(args) -> int:
