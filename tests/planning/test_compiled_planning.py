@@ -87,6 +87,27 @@ def test_the_cache_compiles_a_source_once_and_links_its_object_once(tmp_path):
     assert calls(log) == 3
 
 
+@pytest.mark.parametrize("damage", [lambda entry: entry[:len(entry) // 2], lambda entry: b"",
+                                    lambda entry: entry.replace(b"object", b"objeXt")])
+def test_a_damaged_cache_entry_is_compiled_again_not_used(tmp_path, damage):
+    """A cut .so copied back made the planner die of a bus error."""
+    fake = tmp_path / "fake-cc.sh"  # writes "object 1" to the file after -o
+    fake.write_text('#!/bin/sh\nwhile [ $# -gt 0 ]; do [ "$1" = -o ] && echo "object 1" > "$2"; shift; done\n')
+    fake.chmod(fake.stat().st_mode | stat.S_IEXEC)
+    compiler, log = counting_compiler(tmp_path, str(fake))
+    source, cache, out = tmp_path / "f.c", tmp_path / "cache", tmp_path / "f.o"
+    source.write_text("int f(void) { return 1; }\n")
+    arguments = [str(cache), compiler, "compile", "-c", str(source), "-o", str(out)]
+    assert cached_compiler.main(arguments) == 0 and calls(log) == 1
+    (entry,) = cache.iterdir()
+    entry.write_bytes(damage(entry.read_bytes()))
+    out.unlink()
+    assert cached_compiler.main(arguments) == 0 and calls(log) == 2  # compiled again
+    assert out.read_bytes() == b"object 1\n"
+    assert cached_compiler.main(arguments) == 0 and calls(log) == 2  # and the new entry is used
+    assert out.read_bytes() == b"object 1\n"
+
+
 def test_a_failed_compile_leaves_no_cache_entry(tmp_path):
     compiler, log = counting_compiler(tmp_path, None)
     source, cache = tmp_path / "f.c", tmp_path / "cache"

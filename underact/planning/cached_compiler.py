@@ -12,7 +12,10 @@ through ``import underact``, which would cost most of a second per call;
 a hit imports only ``hashlib`` and ``os`` (about 30 ms a call in all).
 
 An output enters the cache by a rename of a complete file, so a failed or
-interrupted compile never leaves a partial object to be reused.
+interrupted compile never leaves a partial object to be reused. Each entry
+ends with the SHA-256 of the output it holds: an entry damaged since (a cut
+or edited file, which the linker or ``dlopen`` would crash on) is removed
+and compiled again.
 """
 
 from __future__ import annotations
@@ -41,19 +44,33 @@ def _key(compiler: str, mode: str, arguments: list[str], source: str, output: st
     return digest.hexdigest()
 
 
-def _copy(source: str, target: str) -> None:
-    with open(source, "rb") as read, open(target, "wb") as write:
-        write.write(read.read())
+_CHECK = hashlib.sha256().digest_size
+
+
+def _restore(cached: str, output: str) -> bool:
+    """Write the output a cache entry holds to ``output``; False (and the
+    entry removed) when the entry does not match its check."""
+    with open(cached, "rb") as read:
+        entry = read.read()
+    contents, check = entry[:-_CHECK], entry[-_CHECK:]
+    if len(entry) <= _CHECK or hashlib.sha256(contents).digest() != check:
+        os.remove(cached)
+        return False
+    with open(output, "wb") as write:
+        write.write(contents)
+    return True
 
 
 def _store(built: str, cached: str) -> None:
-    """Copy ``built`` into the cache as ``cached``, atomically."""
+    """Copy ``built`` into the cache as ``cached``, with its check, atomically."""
     import tempfile
 
+    with open(built, "rb") as read:
+        contents = read.read()
     handle, partial = tempfile.mkstemp(dir=os.path.dirname(cached), suffix=".partial")
-    os.close(handle)
     try:
-        _copy(built, partial)
+        with os.fdopen(handle, "wb") as write:
+            write.write(contents + hashlib.sha256(contents).digest())
         os.replace(partial, cached)
     finally:
         if os.path.exists(partial):
@@ -66,8 +83,7 @@ def main(argv: list[str]) -> int:
     source, output = _input_and_output(arguments, mode)
     cached = os.path.join(cache, _key(compiler, mode, arguments, source, output) + (".o" if mode == "compile"
                                                                                       else ".so"))
-    if os.path.exists(cached):
-        _copy(cached, output)
+    if os.path.exists(cached) and _restore(cached, output):
         return 0
     import subprocess
 
