@@ -18,7 +18,7 @@ from underact.exceptions import InputError
 from underact.studies.battery import battery
 from underact.studies.criterion import Criterion
 from underact.studies.executors import SerialExecutor, local_executor
-from underact.studies.journal import Journal
+from underact.studies.journal import Journal, jsonable
 from underact.studies.perturbations import EFFECTS, Perturbation
 from underact.studies.runs import run_all
 from underact.studies.specs import SystemSpec, controller_spec
@@ -300,6 +300,19 @@ def test_a_gains_file_holds_gains_only(tmp_path, content, message):
     path.write_text(content)
     with pytest.raises(InputError, match=f"{path}: {message}"):
         load_gains(path, "collocated")
+
+
+@pytest.mark.parametrize("method", ["collocated", "noncollocated", "energy"])
+def test_the_gains_tune_saves_build_the_same_controller_again(realaigym_acrobot, method):
+    """tune writes every gain in effect as read back from the controller
+    (alpha as one value per active joint): they must build it again."""
+    system = realaigym_acrobot
+    spec = controller_spec(system, method, 6.0, None)
+    saved = jsonable(spec.defaults(system))
+    rebuilt, default = ua.swing_up(system, method, torque_limit=6.0, **saved), spec(system)
+    for q, v in [([0.3, -0.2], [0.5, 1.0]), ([2.9, 0.4], [-1.0, 2.0])]:
+        np.testing.assert_allclose(rebuilt(0.0, np.array(q), np.array(v)), default(0.0, np.array(q), np.array(v)),
+                                   rtol=1e-12, atol=1e-12)
 
 
 def test_gains_tuned_on_another_robot_are_warned_about(acrobot, pendubot, tmp_path):

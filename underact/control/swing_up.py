@@ -12,7 +12,7 @@ from ..exceptions import InputError, TorqueLimitError, UnderactWarning
 from ..model.scales import natural_frequency, torque_scale
 from ..model.system import System, check_system
 from ..planning import SwingUpPlan, plan_swing_up
-from .base import Controller, as_torque_limit
+from .base import Controller, as_gain, as_torque_limit
 from .collocated import CollocatedPFL
 from .energy_pfl import EnergyPFL, coast_dissipation, coast_torque
 from .lqr import LQR
@@ -409,8 +409,9 @@ def _energy(system: System, goal, limit, gains) -> EnergyPFL:
     if system.n_passive == 1:
         _check_coast(system, goal, limit)
     reference = None
-    if settings["alpha"] > 0:
-        reference = EnergyShapingReference(system, alpha=settings["alpha"], goal=goal,
+    alpha = as_gain(settings["alpha"], system.n_active, "alpha")  # a scalar, or one per active joint as tune saves it
+    if np.any(alpha > 0):
+        reference = EnergyShapingReference(system, alpha=alpha, goal=goal,
                                            gain=settings["energy_gain"], nudge=0.0)
     return EnergyPFL(system, goal=goal, reference=reference, rho=settings["rho"], kp=settings["spring"],
                      kv=settings["damping"], pump=settings["pump"], kick=settings["kick"], margin=settings["margin"],
