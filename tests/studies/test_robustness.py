@@ -133,6 +133,22 @@ def test_the_seed_fixes_the_numbers_serially_and_on_a_process_pool(acrobot, tiny
     assert pooled.nominal == tiny_serial.nominal
 
 
+def test_a_journal_of_other_sizes_is_refused_not_mixed_in(acrobot, tmp_path):
+    """A run's seed follows its size's place in the list: the 0.05 runs of
+    [0.05] and of [0.02, 0.05] draw different noise."""
+    short = dict(TINY, effects=["velocity_noise"], repeats=1)
+    battery(acrobot, executor=SerialExecutor(), out=tmp_path / "j.jsonl",
+            **dict(short, ranges={"velocity_noise": [0.05]}))
+    with pytest.raises(InputError, match="holds the results of another job"):
+        battery(acrobot, executor=SerialExecutor(), out=tmp_path / "j.jsonl",
+                **dict(short, ranges={"velocity_noise": [0.02, 0.05]}))
+
+
+def test_sizes_for_an_effect_left_out_are_refused(acrobot):
+    with pytest.raises(InputError, match=r"ranges gives sizes for \['delay'\], which effects \['mass'\] leaves out"):
+        battery(acrobot, effects=["mass"], ranges={"delay": [0.01]})
+
+
 def test_the_seed_fixes_the_numbers_on_a_dask_cluster(acrobot, tiny_serial):
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,

@@ -223,7 +223,7 @@ def battery(
               for p, size_index, repeat in plan]
     header = {"job": "battery", "system": system_spec.describe(), "controller": spec.describe(system),
               "criterion": asdict(criterion), "duration": duration, "dt": dt, "seed": seed,
-              "q0": q0, "v0": v0}
+              "q0": q0, "v0": v0, "sizes": _sizes(plan)}
     with open_journal(out, header) as journal:
         results = run_all(items, executor, journal, progress, desc="robustness")
     records = [{"effect": p.effect, "category": EFFECTS[p.effect].category, "size": p.size,
@@ -231,6 +231,17 @@ def battery(
                 **result[0]} for (p, _, repeat), result in zip(plan, results[1:])]
     return BatteryResult(system.model.name, spec.describe(system), results[0][0], records,
                          {name: EFFECTS[name].unit for name in dict.fromkeys(r["effect"] for r in records)})
+
+
+def _sizes(plan: list[tuple[Perturbation, int, int]]) -> dict[str, list[float]]:
+    """Each effect's sizes in their order: a run's seed follows its size's
+    place in the list, so the lists are part of what identifies the job."""
+    sizes: dict[str, list[float]] = {}
+    for perturbation, index, _ in plan:
+        listed = sizes.setdefault(perturbation.effect, [])
+        if index == len(listed):
+            listed.append(perturbation.size)
+    return sizes
 
 
 def _plan(system: System, effects, ranges, repeats: int) -> list[tuple[Perturbation, int, int]]:
@@ -241,6 +252,9 @@ def _plan(system: System, effects, ranges, repeats: int) -> list[tuple[Perturbat
     ranges = dict(ranges or {})
     for name in [*names, *ranges]:
         find_effect(name)
+    unused = [name for name in ranges if name not in names]
+    if unused:
+        raise InputError(f"ranges gives sizes for {unused}, which effects {names} leaves out")
     repeats = positive_integer(repeats, "repeats")
     plan = []
     links = range(1, system.model.njoints)
