@@ -318,3 +318,13 @@ def test_recovery_swings_the_pendubot_up_again_where_the_lost_plan_leaves_it_spi
     q, v, recovery = finals["recovering"]
     assert protocol.final_state_success(q, v)
     assert recovery.lost_at is not None and recovery.lost_at < 3.0 and recovery.mode == "balance"
+
+
+@pytest.mark.parametrize("arguments, message", [
+    (dict(robots="acrobot"), "robots must be a list of names, got 'acrobot'"),
+    (dict(robots=["cartpole"]), r"unknown robots \['cartpole'\]; the protocol knows \['acrobot', 'pendubot'\]"),
+    (dict(methods=["nosuch"]), r"unknown methods \['nosuch'\]; the protocol knows \['collocated', "),
+])
+def test_robots_and_methods_it_does_not_know_are_refused_by_name(arguments, message):
+    with pytest.raises(ua.InputError, match=message):
+        protocol.robustness(**arguments)

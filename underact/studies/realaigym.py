@@ -520,6 +520,16 @@ def refusal(error: UnderactError) -> str:
     return str(error).split(": ", 1)[-1]
 
 
+def _known_names(given, known, label: str) -> list[str]:
+    """``given`` as a list of names, each one of ``known``."""
+    if isinstance(given, str) or not all(isinstance(name, str) for name in given):
+        raise InputError(f"{label} must be a list of names, got {given!r}")
+    unknown = [name for name in given if name not in known]
+    if unknown:
+        raise InputError(f"unknown {label} {unknown}; the protocol knows {list(known)}")
+    return list(given)
+
+
 def robustness(robots: Sequence[str] = ROBOTS, methods: Sequence[str] | None = None, quick: bool = False,
                seed: int = 0, executor: Executor | None = None, out: str | Path | None = None,
                progress: bool | None = None) -> dict[str, dict[str, dict[str, float]]]:
@@ -550,7 +560,9 @@ def robustness(robots: Sequence[str] = ROBOTS, methods: Sequence[str] | None = N
         robot -> method -> :func:`category_scores`, or ``{"refused": why}``
         for a method that refuses the robot.
     """
-    methods = list({**METHODS, **ESTIMATED}) if methods is None else list(methods)
+    known = {**METHODS, **ESTIMATED}
+    robots = _known_names(robots, ROBOTS, "robots")
+    methods = _known_names(list(known) if methods is None else methods, known, "methods")
     refused = {}
     for robot in robots:
         for method in methods:
