@@ -93,6 +93,17 @@ def test_collocated_arctan_zero_dynamics_equal_54(acrobot, rng, alpha):
         np.testing.assert_allclose(zd(0.0, x), expected, rtol=1e-10, atol=1e-9)
 
 
+def test_an_escaping_state_stops_with_an_error_that_names_the_escape(arctan_zd):
+    """Backward from Fig. 5's start the arctan zero dynamics escape in finite
+    time (q1dot grows until the reference's gain on it vanishes): an error
+    naming where, not numpy's "Singular matrix"."""
+    with pytest.raises(ua.SimulationError, match=r"are not defined near t = -0\.5\d* s, .* the state escapes there; "
+                                                 r"pass bound= to stop"):
+        integrate(arctan_zd, [-1.35, 0.0, 0.0], -2.0)
+    stopped = integrate(arctan_zd, [-1.35, 0.0, 0.0], -2.0, bound=50.0)  # what the message offers
+    assert stopped.t[-1] > -0.6 and np.max(np.abs(stopped.x[-1, 1:])) == pytest.approx(50.0, rel=1e-6)
+
+
 def test_collocated_set_point_is_the_locked_pendulum(acrobot, rng):
     """q2d = 0 held exactly: link 1 swings as one rigid body, m11(0) q1dd + phi1 = 0."""
     zd = CollocatedZeroDynamics(acrobot, ua.ConstantReference(0.0))

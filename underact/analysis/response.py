@@ -56,6 +56,26 @@ class ZeroDynamicsResponse:
         return self.zero_dynamics.wrap(self.x, lower)
 
 
+def _defined(zero_dynamics: ZeroDynamics):
+    """The vector field, raising :class:`SimulationError` where the state
+    has escaped so far that the field is no longer defined (an overflow, or
+    a singular solve: the reference's gain on q1dot vanishes as it grows)."""
+    def field(t, x):
+        try:
+            with np.errstate(over="raise", invalid="raise"):
+                xdot = zero_dynamics(t, x)
+        except (np.linalg.LinAlgError, FloatingPointError) as err:
+            xdot, reason = None, str(err)
+        if xdot is None or not np.all(np.isfinite(xdot)):
+            raise SimulationError(
+                f"the zero dynamics {zero_dynamics!r} are not defined near t = {t:g} s, x = "
+                f"{np.asarray(x).tolist()} ({reason if xdot is None else 'a non-finite derivative'}): the state "
+                "escapes there; pass bound= to stop a curve that leaves a region")
+        return xdot
+
+    return field
+
+
 def integrate(
     zero_dynamics: ZeroDynamics,
     x0,
@@ -126,7 +146,7 @@ def integrate(
 
         leaves.terminal = True
         events = leaves
-    sol = solve_ivp(zero_dynamics, (t0, t_final), x0, method="LSODA", t_eval=t_eval,
+    sol = solve_ivp(_defined(zero_dynamics), (t0, t_final), x0, method="LSODA", t_eval=t_eval,
                     rtol=rtol, atol=atol, events=events)
     if sol.status < 0:
         where = sol.y[:, -1].tolist() if sol.y.size else x0.tolist()
