@@ -163,6 +163,17 @@ def test_battery_table_json_and_figure(tiny_serial, tmp_path):
     saved = json.loads(tiny_serial.save(tmp_path / "battery.json").read_text())
     assert set(saved["category_success"]) == {"model", "noise", "disturbance"}
     assert saved["score"] == pytest.approx(np.mean(list(saved["category_success"].values())))
+    figure = plot_battery(tiny_serial)
+    for axes, effect in zip(figure.axes, ["mass", "velocity_noise", "pulses"]):  # a panel per effect, as run
+        records = [r for r in tiny_serial.records if r["effect"] == effect]
+        sizes = sorted({r["size"] for r in records})
+        fractions = [np.mean([r["success"] for r in records if r["size"] == size]) for size in sizes]
+        zero, nominal = EFFECTS[effect].zero, float(tiny_serial.nominal["success"])
+        curve, marker = axes.lines[:2]
+        np.testing.assert_array_equal(np.column_stack(curve.get_data()), sorted([(zero, nominal),
+                                                                                 *zip(sizes, fractions)]))
+        np.testing.assert_array_equal(np.column_stack(marker.get_data()), [[zero, nominal]])
+    assert figure.axes[0].get_legend() is not None  # the nominal marker is named
     plot_battery(tiny_serial, tmp_path / "battery.png")
     assert (tmp_path / "battery.png").stat().st_size > 0
 
@@ -200,13 +211,20 @@ def test_an_interrupted_job_keeps_its_finished_items_and_resumes(tmp_path):
 
 
 def test_basin_batched_agrees_with_single_runs(acrobot, tmp_path):
-    grid = dict(resolution=(3, 2), x_range=(-0.5, 0.5), y_range=(-0.5, 0.5), executor=SerialExecutor(), **SHORT)
+    """Around the upright: the column at it balances at once (LQR's basin),
+    the one 2.5 rad away cannot swing up and hold 2 s within 3 s."""
+    upright = np.r_[acrobot.upright_configuration(), 0.0, 0.0]
+    grid = dict(center=upright, resolution=(2, 2), x_range=(0.0, 2.5), y_range=(0.0, 0.02), duration=3.0,
+                dt=2e-3, executor=SerialExecutor(), progress=False)
     batched = basin(acrobot, **grid)
     single = basin(acrobot, chunk=1, **grid)  # one state per item: no batch
-    assert batched.success.shape == (2, 3)
+    np.testing.assert_array_equal(batched.success, [[1.0, 0.0], [1.0, 0.0]])
     np.testing.assert_array_equal(batched.success, single.success)
     for a, b in zip(batched.results, single.results):
         np.testing.assert_allclose(a[0]["final_q"], b[0]["final_q"], atol=1e-8)
+    success, time = plot_map(batched).axes[0].collections[0], plot_map(batched).axes[1].collections[0]
+    np.testing.assert_array_equal(np.ravel(success.get_array()), np.ravel(batched.success))
+    assert np.ma.getmaskarray(time.get_array()).reshape(2, 2)[:, 1].all()  # blank where nothing succeeded
     plot_map(batched, tmp_path / "basin.png")
     assert (tmp_path / "basin.png").stat().st_size > 0
 
@@ -231,12 +249,15 @@ def test_a_batched_law_that_overflows_at_the_first_start_still_batches(acrobot):
 
 
 def test_gain_sweep_runs_every_gain_from_every_start(acrobot, tmp_path):
+    """Each cell's success is the fraction of its starts that balance: the
+    two at the upright do, the hanging one cannot within 3 s (2 s held)."""
     hanging = np.r_[acrobot.hanging_configuration(), 0.0, 0.0]
-    sweep = gain_sweep(acrobot, x="kp", y=None, x_factors=[0.5, 2.0], starts=[hanging, hanging + 0.1],
-                       executor=SerialExecutor(), **SHORT)
-    assert sweep.success.shape == (1, 2)
-    assert [len(cell) for cell in sweep.results] == [2, 2]
-    assert sweep.results[0][0]["final_q"] != sweep.results[1][0]["final_q"]  # the gain matters
+    upright = np.r_[acrobot.upright_configuration(), 0.0, 0.0]
+    sweep = gain_sweep(acrobot, x="kp", y=None, x_factors=[0.5, 2.0], starts=[upright, upright + 0.02, hanging],
+                       duration=3.0, dt=2e-3, executor=SerialExecutor(), progress=False)
+    np.testing.assert_array_equal(sweep.success, [[2 / 3, 2 / 3]])
+    assert [[run["success"] for run in cell] for cell in sweep.results] == [[True, True, False]] * 2
+    assert sweep.results[0][2]["final_q"] != sweep.results[1][2]["final_q"]  # the gain matters
     plot_map(sweep, tmp_path / "gains.png")
 
 

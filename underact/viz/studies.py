@@ -41,12 +41,14 @@ def plot_battery(result: BatteryResult, path: str | Path | None = None):
     nominal = 1.0 if result.nominal["success"] else 0.0
     for ax, (effect, points) in zip(axes.flat, curves.items()):
         sizes, fractions = zip(*sorted([(EFFECTS[effect].zero, nominal), *points]))
-        ax.plot(sizes, fractions, "o-", color="#1f77b4")
-        ax.plot([EFFECTS[effect].zero], [nominal], "s", color="#2ca02c", label="nominal")
+        ax.plot(sizes, fractions, "o-", color="#1f77b4", label="perturbed runs")
+        ax.plot([EFFECTS[effect].zero], [nominal], "s", color="#2ca02c", label="nominal run")
         ax.set_ylim(-0.05, 1.05)
         ax.set_title(f"{effect} ({EFFECTS[effect].category})", fontsize="medium")
-        ax.set_xlabel(result.units[effect])
+        unit = result.units[effect]
+        ax.set_xlabel("factor on the nominal value" if unit == "x" else f"size [{unit}]")
         ax.grid(True, alpha=0.3)
+    axes.flat[0].legend(fontsize="small", loc="best")
     for ax in axes.flat[len(curves):]:
         ax.axis("off")
     for ax in axes[:, 0]:
