@@ -51,8 +51,10 @@ def test_the_scan_needs_the_second_to_last_logged_sample_up(acrobot):
 
 
 def test_the_scorer_reproduces_the_old_pendubot_recipe_from_the_issue():
-    """The issue measured the collocated recipe at 0.110 on the pendubot,
-    with the gains it had then (the Acrobot-like set, reach 1.5 rad)."""
+    """A regression pin, not a reference: the issue reported 0.110 (up at
+    4.37 s) for the collocated recipe on the pendubot with the gains it had
+    then (the Acrobot-like set, reach 1.5 rad). The score's terms are
+    checked against their definitions in test_each_term_by_hand."""
     system = ua.load(ua.models.path("realaigym_pendubot"))
     w0 = ua.model.scales.natural_frequency(system)
     lqr = ua.LQR(system, R=10.0 * np.eye(1) / ua.model.scales.torque_scale(system) ** 2, torque_limit=6.0)
