@@ -52,6 +52,16 @@ def test_a_bad_option_value_is_a_usage_error_naming_the_option(command, message,
     assert done.value.code == 2 and message in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("command, message", [
+    (["swingup", "acrobot", "--dt", "5", "--duration", "1"], "--dt 5 is longer than --duration 1"),
+    (["robustness", "acrobot", "--effects", "mass", "bogus"], "--effects: unknown ['bogus']; known: mass, com,"),
+])
+def test_options_the_command_can_judge_before_any_work_are_usage_errors(command, message, capsys):
+    from underact.apps.cli import main
+
+    assert main(command) == 2 and message in capsys.readouterr().err
+
+
 def test_a_reader_that_stops_reading_ends_the_command_quietly():
     """``underact info acrobot | head -1``: 141, as for a command SIGPIPE
     ends, and no "Broken pipe" error on stderr."""

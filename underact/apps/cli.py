@@ -274,6 +274,8 @@ def run_swingup(args) -> int:
     from ..simulation.simulate import simulate
 
     _check_outputs(args)  # before the run, not after it
+    if args.dt is not None and args.dt > args.duration:
+        raise UsageError(f"--dt {args.dt:g} is longer than --duration {args.duration:g}: no step fits in the run")
     system = _load(args)
     if args.html:
         from ..viz.playback import check_visuals
@@ -480,8 +482,12 @@ def run_robustness(args) -> int:
     from ..studies import runs
     from ..studies.battery import battery
     from ..studies.executors import executor_from
+    from ..studies.perturbations import EFFECTS
     from ..viz.studies import plot_battery
 
+    unknown = [name for name in args.effects or () if name not in EFFECTS]
+    if unknown:
+        raise UsageError(f"--effects: unknown {unknown}; known: {', '.join(EFFECTS)}")
     system = _load(args)
     # the robot's name comes from the file: it names one folder here, never a path
     out = Path(args.out or f"robustness-{safe_name(system.model.name)}")
