@@ -313,3 +313,7 @@ def test_paper_command_refuses_before_writing_anything(tmp_path, capsys):
     with pytest.raises(ua.InputError, match="use .png, .svg or .pdf"):
         reproduce(out, quick=True, fmt="jpg")
     assert not out.exists()
+    (out / "fig6.png").mkdir(parents=True)  # a file of the set that cannot be written
+    with pytest.raises(ua.InputError, match="fig6.png: it is a folder"):
+        reproduce(out, quick=True, settings=None)
+    assert [p.name for p in out.iterdir()] == ["fig6.png"]

@@ -149,6 +149,15 @@ def test_a_figures_folder_that_is_a_file_is_refused_before_the_runs(tmp_path):
     assert f"cannot write {blocker / 'figure.png'}: {blocker} is a file, not a folder" in done.stderr
 
 
+def test_every_leaderboard_figure_is_checked_before_the_first_run(tmp_path, monkeypatch):
+    from underact.apps import realaigym
+
+    monkeypatch.setattr(realaigym, "simulate", lambda *a, **k: pytest.fail("a run started"))
+    (tmp_path / "figs" / "pendubot-collocated.png").mkdir(parents=True)  # the last run's figure
+    with pytest.raises(ua.InputError, match="pendubot-collocated.png: it is a folder"):
+        realaigym.run_leaderboard(("acrobot", "pendubot"), ["collocated"], figures=tmp_path / "figs")
+
+
 def test_robustness_checks_every_file_it_will_write_before_the_runs(tmp_path):
     (tmp_path / "out" / "robustness.png").mkdir(parents=True)  # a folder where the figure goes
     done = underact("robustness", "acrobot", "--out", tmp_path / "out", "--effects", "mass", "--repeats", "1",

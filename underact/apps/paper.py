@@ -167,7 +167,9 @@ def reproduce(out_dir: str | Path, quick: bool = False, settings: PaperSettings 
                          f"passive joint is at the base; this system has n = {system.n}, passive "
                          f"{list(system.passive_joints)}")
     out = Path(out_dir)
-    output_path(out / f"summary.{fmt}", FIGURE_SUFFIXES, creates_folders=True)  # a bad format now
+    for name in FIGURES:  # a bad format or a file that cannot be written: now, not after the figures
+        output_path(out / f"{name}.{fmt}", FIGURE_SUFFIXES, creates_folders=True)
+    output_path(out / "summary.json", (".json",), creates_folders=True)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:

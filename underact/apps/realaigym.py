@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import output_path
 from ..control import swing_up
 from ..exceptions import UnderactError
 from ..model import models
@@ -117,12 +118,20 @@ def run_leaderboard(robots=("acrobot", "pendubot"), methods=None, duration: floa
     -------
     list of Entry
     """
+    if figures is not None:  # every figure's file, before the first run
+        for robot in robots:
+            for label in methods or METHODS:
+                output_path(_figure_path(figures, robot, label), (".png",), creates_folders=True)
     entries = []
     for robot in robots:
         system = load(models.path(f"realaigym_{robot}"))
         for label in methods or METHODS:
             entries.append(_run(system, robot, label, duration, figures))
     return entries
+
+
+def _figure_path(figures: str | Path, robot: str, label: str) -> Path:
+    return Path(figures) / f"{robot}-{label.replace(' ', '-').replace('(', '').replace(')', '')}.png"
 
 
 def _run(system: System, robot: str, label: str, duration: float, figures) -> Entry:
@@ -139,11 +148,9 @@ def _run(system: System, robot: str, label: str, duration: float, figures) -> En
     if figures is not None:
         from ..viz.plots import plot_time_history, save_figure
 
-        folder = Path(figures)
-        folder.mkdir(parents=True, exist_ok=True)
-        name = f"{robot}-{label.replace(' ', '-').replace('(', '').replace(')', '')}.png"
-        save_figure(plot_time_history(trajectory, system, title=f"RealAIGym {robot}: {label}, {score}"),
-                    folder / name)
+        path = _figure_path(figures, robot, label)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        save_figure(plot_time_history(trajectory, system, title=f"RealAIGym {robot}: {label}, {score}"), path)
     return Entry(robot, label, score.score, score.success, score.swing_up_time, score.energy, score.torque_cost,
                  score.smoothness, score.velocity_cost, float(np.max(np.abs(trajectory.tau))),
                  _handover_step(trajectory), build_time, duration=duration)
