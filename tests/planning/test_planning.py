@@ -5,6 +5,7 @@ within the limit, passive joints unactuated, and end upright at rest."""
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import re
 
@@ -97,6 +98,19 @@ def test_a_saved_plan_loads_and_gives_the_same_run(realaigym_acrobot, plan, tmp_
     runs = [ua.simulate(realaigym_acrobot, ua.swing_up(realaigym_acrobot, method="optimized", plan=source),
                         np.zeros(2), np.zeros(2), duration=3.0, dt=plan.step) for source in (plan, path)]
     np.testing.assert_array_equal(runs[0].q, runs[1].q)
+
+
+def test_a_given_plan_above_the_limit_is_refused_and_a_failed_one_warned_about(realaigym_acrobot, plan):
+    """A plan saved under one limit and tracked under a tighter one would
+    saturate from the start; a plan whose solve failed may not get there."""
+    peak = float(plan.peak_torque[0])
+    assert peak > 1.0  # premise: the tighter limit below cuts it
+    with pytest.raises(ua.TorqueLimitError, match=rf"the plan needs \|tau\| up to \[{peak:.3f}\] N m, above "
+                                                  r"the limit \[1\.0\]"):
+        ua.swing_up(realaigym_acrobot, method="optimized", plan=plan, torque_limit=1.0)
+    failed = dataclasses.replace(plan, success=False, status="Maximum_Iterations_Exceeded")
+    with pytest.warns(ua.UnderactWarning, match=r"the plan's solve did not succeed \(Maximum_Iterations_Exceeded\)"):
+        ua.swing_up(realaigym_acrobot, method="optimized", plan=failed, torque_limit=LIMIT)
 
 
 def test_a_foreign_file_is_not_a_plan(tmp_path):

@@ -316,7 +316,7 @@ def _optimized(system: System, goal, limit, plan, tracking: str, gains: dict) ->
         plan = SwingUpPlan.load(plan)
     tracker = TVLQR(system, plan, Q=gains.get("Q"), R=_balance_R(system, gains), torque_limit=limit)
     if given:  # (after the tracker has checked the plan's joints)
-        _check_fit(system, plan)
+        _check_given_plan(system, plan, limit)
     if tracking == "tvlqr":
         return tracker
     bandwidth = TRACKING_BANDWIDTH * natural_frequency(system)
@@ -329,9 +329,16 @@ def _optimized(system: System, goal, limit, plan, tracking: str, gains: dict) ->
                       exit_threshold=gains.get("exit_threshold", EXIT_RATIO * threshold), earliest=plan.duration)
 
 
-def _check_fit(system: System, plan: SwingUpPlan) -> None:
-    """Warn when a given plan was made for other dynamics than the system's
-    (its tracker then fights the plan's own torques)."""
+def _check_given_plan(system: System, plan: SwingUpPlan, limit) -> None:
+    """Refuse a given plan whose torques exceed the limit; warn when its
+    solve failed or it was made for other dynamics than the system's (its
+    tracker then fights the plan's own torques)."""
+    if limit is not None and np.any(plan.peak_torque > limit * (1 + 1e-6)):  # IPOPT relaxes bounds by 1e-8
+        raise TorqueLimitError(f"the plan needs |tau| up to {np.round(plan.peak_torque, 3).tolist()} "
+                               f"{system.effort_unit()}, above the limit {limit.tolist()}: plan again under it")
+    if not plan.success:
+        warnings.warn(f"the plan's solve did not succeed ({plan.status}): it may not reach the goal, or "
+                      "not within the limit", UnderactWarning, stacklevel=4)
     mismatch = plan.mismatch(system)
     if mismatch > PLAN_MISMATCH:
         warnings.warn(f"the plan does not fit {system.source}: its torques move this robot off the plan by "
