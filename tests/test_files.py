@@ -4,6 +4,7 @@ UTF-8 whatever the locale, bounded reads, safe names."""
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -193,6 +194,15 @@ def test_an_edited_trajectory_does_not_replace_a_saved_one(tmp_path):
     with pytest.raises(ua.InputError, match=r"trajectory q is not finite at sample 3"):
         edited.save(path)
     assert path.read_bytes() == before
+
+
+def test_json_results_are_json_any_reader_reads(tmp_path):
+    """JSON has no NaN: a mean swing-up time over no success is null."""
+    from underact._files import write_json
+
+    path = write_json(tmp_path / "r.json", {"time": [[float("nan"), 1.5]], "peak": float("inf"), "n": 2})
+    assert "NaN" not in path.read_text() and "Infinity" not in path.read_text()
+    assert json.loads(path.read_text(), parse_constant=pytest.fail) == {"time": [[None, 1.5]], "peak": None, "n": 2}
 
 
 def test_complex_and_non_boolean_values_are_refused(tmp_path):

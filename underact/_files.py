@@ -270,6 +270,17 @@ def safe_name(name: str, fallback: str = "robot") -> str:
     return re.sub(r"_+", "_", cleaned).strip("._-") or fallback
 
 
+def _without_non_finite(data):
+    """``data`` with every non-finite float replaced by None."""
+    if isinstance(data, float) and not math.isfinite(data):
+        return None
+    if isinstance(data, dict):
+        return {key: _without_non_finite(value) for key, value in data.items()}
+    if isinstance(data, (list, tuple)):
+        return [_without_non_finite(value) for value in data]
+    return data
+
+
 def write_json(path, data, indent: int | None = 1, creates_folders: bool = True) -> Path:
     """Write ``data`` (plain JSON types) to ``path`` atomically, making missing folders.
 
@@ -278,7 +289,9 @@ def write_json(path, data, indent: int | None = 1, creates_folders: bool = True)
     path
         A ``.json`` file.
     data
-        What to write (``json.dumps`` must accept it; NaN is written as NaN).
+        What to write (``json.dumps`` must accept it). JSON has no NaN or
+        infinity: a non-finite number is written as ``null``, so any JSON
+        reader reads the file.
     indent
         Indentation of the JSON text (None: one line).
     creates_folders
@@ -290,7 +303,7 @@ def write_json(path, data, indent: int | None = 1, creates_folders: bool = True)
         ``path``.
     """
     path = output_path(path, (".json",), creates_folders=creates_folders)
-    text = json.dumps(data, indent=indent) + "\n"
+    text = json.dumps(_without_non_finite(data), indent=indent, allow_nan=False) + "\n"
     path.parent.mkdir(parents=True, exist_ok=True)
     try:
         with atomic_write(path) as handle:

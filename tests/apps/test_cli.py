@@ -3,6 +3,7 @@ README's main job."""
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import sys
@@ -60,6 +61,21 @@ def test_options_the_command_can_judge_before_any_work_are_usage_errors(command,
     from underact.apps.cli import main
 
     assert main(command) == 2 and message in capsys.readouterr().err
+
+
+def test_a_joint_name_the_terminal_cannot_show_is_escaped_not_a_crash(tmp_path):
+    urdf = tmp_path / "named.urdf"
+    urdf.write_text((URDF / "acrobot.urdf").read_text().replace('"shoulder"', '"\u00e9paule"'), encoding="utf-8")
+    done = subprocess.run([sys.executable, "-m", "underact", "info", str(urdf)], capture_output=True,
+                          env={**os.environ, "PYTHONIOENCODING": "ascii"}, timeout=300)
+    assert done.returncode == 0, done.stderr.decode()
+    assert b"\\xe9paule" in done.stdout and b"Traceback" not in done.stderr
+
+
+def test_a_bundled_name_is_the_model_even_beside_a_folder_of_that_name(tmp_path):
+    (tmp_path / "acrobot").mkdir()
+    done = underact("info", "acrobot", cwd=tmp_path)
+    assert done.returncode == 0 and "acrobot.urdf" in done.stdout, done.stderr
 
 
 def test_a_reader_that_stops_reading_ends_the_command_quietly():

@@ -548,6 +548,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         From argparse: code 2 for a bad command line, 0 after ``--help`` or
         ``--version``.
     """
+    for stream in (sys.stdout, sys.stderr):  # a name the terminal's encoding lacks is escaped, not a crash
+        if hasattr(stream, "reconfigure"):
+            stream.reconfigure(errors="backslashreplace")
     parser = build_parser()
     args = parser.parse_args(argv)
     shown_as, warnings.formatwarning = warnings.formatwarning, _warning_line

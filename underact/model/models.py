@@ -64,7 +64,8 @@ def path(name: str) -> Path:
 
 def resolve(name_or_path: str | os.PathLike) -> Path:
     """A URDF file from what a user typed: an existing file as it is, else a
-    bundled model's name (``underact swingup acrobot``).
+    bundled model's name (``underact swingup acrobot``, even beside a
+    folder named ``acrobot``).
 
     Parameters
     ----------
@@ -77,6 +78,6 @@ def resolve(name_or_path: str | os.PathLike) -> Path:
         The file (which :func:`underact.load` checks).
     """
     given = Path(name_or_path)
-    if given.exists() or given.suffix or not isinstance(name_or_path, str) or name_or_path not in names():
+    if given.is_file() or given.suffix or not isinstance(name_or_path, str) or name_or_path not in names():
         return given
     return path(name_or_path)
