@@ -172,6 +172,10 @@ def test_57_conserves_its_first_integral(upright_zd):
 
     portrait = phase_portrait(upright_zd, [(2.5, 0.0), (0.5, 3.0)], 3.0)
     assert {c.kind for c in portrait.separatrices} == {"stable manifold", "unstable manifold"}
+    assert repr(portrait) == (f"PhasePortrait(4 trajectories, {len(portrait.separatrices)} separatrices, "
+                              "2 equilibria (saddle, center))")  # one line, not every sample
+    assert repr(portrait.trajectories[0]) == ("ZeroDynamicsResponse(trajectory, 400 samples, t = 0..3 s, "
+                                              "state=['elbow', 'elbow_dot'])")
     for curve in [*portrait.trajectories, *portrait.separatrices]:
         energy = H(curve.x)
         assert np.ptp(energy) < 1e-6 * max(1.0, np.abs(energy).max())

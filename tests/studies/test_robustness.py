@@ -158,6 +158,8 @@ def test_the_seed_fixes_the_numbers_on_a_dask_cluster(acrobot, tiny_serial):
 
 
 def test_battery_table_json_and_figure(tiny_serial, tmp_path):
+    assert repr(tiny_serial) == (f"BatteryResult(acrobot, collocated, {len(tiny_serial.records)} perturbed runs of 3 "
+                                 f"effects, score {tiny_serial.score:.0%})")
     table = tiny_serial.table()
     assert "velocity_noise" in table and "overall score" in table
     saved = json.loads(tiny_serial.save(tmp_path / "battery.json").read_text())
@@ -220,6 +222,7 @@ def test_basin_batched_agrees_with_single_runs(acrobot, tmp_path):
     single = basin(acrobot, chunk=1, **grid)  # one state per item: no batch
     np.testing.assert_array_equal(batched.success, [[1.0, 0.0], [1.0, 0.0]])
     np.testing.assert_array_equal(batched.success, single.success)
+    assert repr(batched) == "SweepMap('acrobot: basin of the collocated swing-up', 2 x 2 cells, 50% of runs succeeded)"
     for a, b in zip(batched.results, single.results):
         np.testing.assert_allclose(a[0]["final_q"], b[0]["final_q"], atol=1e-8)
     success, time = plot_map(batched).axes[0].collections[0], plot_map(batched).axes[1].collections[0]
@@ -397,6 +400,8 @@ def test_tuning_improves_the_objective_under_a_binding_limit(name, request):
     assert result.default_results[0]["success"], "the default gains no longer swing up under the limit"
     assert result.cost < result.default_cost
     assert result.success
+    assert repr(result).startswith(f"TuneResult({system.model.name}, collocated, cost {result.cost:.4g} from "
+                                   f"{result.default_cost:.4g} in {len(result.history)} evaluations, ")
     tuned = ua.swing_up(system, torque_limit=limit, **result.gains)
     trajectory = ua.simulate(system, tuned, system.hanging_configuration(), np.zeros(system.n), duration=20.0)
     assert np.max(np.abs(trajectory.tau)) <= limit + 1e-12

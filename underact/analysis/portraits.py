@@ -39,6 +39,11 @@ class PhasePortrait:
     separatrices: list[ZeroDynamicsResponse]
     equilibria: list[Equilibrium]
 
+    def __repr__(self) -> str:
+        kinds = ", ".join(dict.fromkeys(e.kind for e in self.equilibria)) or "none"
+        return (f"PhasePortrait({len(self.trajectories)} trajectories, {len(self.separatrices)} separatrices, "
+                f"{len(self.equilibria)} equilibria ({kinds}))")
+
 
 def phase_portrait(
     zero_dynamics: ZeroDynamics,

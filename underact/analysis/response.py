@@ -40,6 +40,10 @@ class ZeroDynamicsResponse:
     zero_dynamics: ZeroDynamics = field(repr=False)
     kind: str = "trajectory"
 
+    def __repr__(self) -> str:
+        return (f"ZeroDynamicsResponse({self.kind}, {len(self.t)} samples, t = {self.t[0]:g}..{self.t[-1]:g} s, "
+                f"state={list(self.zero_dynamics.state_names)})")
+
     def wrapped(self, lower: float = -np.pi) -> np.ndarray:
         """``x`` with its angles wrapped to ``[lower, lower + 2 pi)``.
 

@@ -69,6 +69,10 @@ class BatteryResult:
     records: list[dict]
     units: dict[str, str]
 
+    def __repr__(self) -> str:
+        return (f"BatteryResult({self.system}, {self.controller['method']}, {len(self.records)} perturbed runs of "
+                f"{len(self.units)} effects, score {self.score:.0%})")
+
     def effect_success(self) -> dict[str, list[tuple[float, float]]]:
         """Per effect, (size, success fraction) for each size tried.
 

@@ -74,6 +74,10 @@ class SweepMap:
     log_x: bool = False
     log_y: bool = False
 
+    def __repr__(self) -> str:
+        ny, nx = self.success.shape
+        return (f"SweepMap({self.title!r}, {nx} x {ny} cells, {self.success_fraction:.0%} of runs succeeded)")
+
     @property
     def success_fraction(self) -> float:
         """Fraction of all cells' runs that succeeded."""

@@ -163,6 +163,11 @@ class TuneResult:
     default_results: list[dict]
     history: list[tuple[list[float], float]]
 
+    def __repr__(self) -> str:
+        factors = ", ".join(f"{name} x{factor:.3g}" for name, factor in self.factors.items())
+        return (f"TuneResult({self.system}, {self.method}, cost {self.cost:.4g} from {self.default_cost:.4g} in "
+                f"{self.evaluations} evaluations, {factors})")
+
     @property
     def success(self) -> bool:
         """Whether the tuned gains succeed from every start."""
