@@ -724,6 +724,24 @@ def test_cli_play_refuses_a_bad_speed_before_starting_a_viewer(acrobot, tmp_path
     assert done.value.code == 2 and "argument --speed: must be positive" in err and "meshcat URL" not in err
 
 
+def test_a_joint_has_one_colour_in_every_panel_and_the_shading_is_named():
+    """The gymnast's passive joint comes first: its torque panel starts with
+    an active joint, which must keep the colour it has above."""
+    from underact.viz.plots import plot_time_history
+
+    t = np.linspace(0.0, 1.0, 11)
+    run = ua.Trajectory(t, np.zeros((11, 3)), np.zeros((11, 3)), np.zeros((11, 2)), ["swing-up"] * 6 + ["balance"] * 5,
+                        ("hands", "shoulder", "hip"), ("shoulder", "hip"))
+    angles, _, torques = plot_time_history(run).axes
+    def colours(axes):  # of the curves (the switch's marker line has no label)
+        return {line.get_label(): line.get_color() for line in axes.lines if not line.get_label().startswith("_")}
+
+    colour = colours(angles)
+    assert colours(torques) == {"shoulder": colour["shoulder"], "hip": colour["hip"]}
+    assert len(set(colour.values())) == 3
+    assert [text.get_text() for text in torques.get_legend().get_texts()] == ["shoulder", "hip", "swing-up", "balance"]
+
+
 def test_the_units_shown_follow_the_joint_kinds(acrobot, tmp_path, capsys):
     """A cart-pole's cart is in m, m/s and N; mixed joints say both."""
     from underact.viz.plots import plot_time_history

@@ -12,6 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
 
 from .._checks import positive_number  # noqa: E402
 from .._files import FIGURE_SUFFIXES, atomic_write, output_path  # noqa: E402
@@ -64,13 +65,14 @@ def plot_time_history(trajectory: Trajectory, system=None, title: str | None = N
     fig, axes = plt.subplots(3, 1, figsize=(8, 7.5), sharex=True, constrained_layout=True)
     t = trajectory.t
     passive = set(system.passive_joints) if system is not None else set()
+    color = {name: f"C{i}" for i, name in enumerate(trajectory.joint_names)}  # a joint's colour in every panel
     for i, name in enumerate(trajectory.joint_names):
         style = "--" if name in passive else "-"
         label = f"{name} ({'passive' if name in passive else 'active'})" if system else name
-        axes[0].plot(t, trajectory.q[:, i], style, label=label)
-        axes[1].plot(t, trajectory.v[:, i], style, label=label)
+        axes[0].plot(t, trajectory.q[:, i], style, color=color[name], label=label)
+        axes[1].plot(t, trajectory.v[:, i], style, color=color[name], label=label)
     for i, name in enumerate(trajectory.active_joints):
-        axes[2].plot(t, trajectory.tau[:, i], label=name)
+        axes[2].plot(t, trajectory.tau[:, i], color=color.get(name), label=name)
     joints = system.joints if system is not None else ()
     position, effort = units(joints, "rad", "m"), system.effort_unit() if system is not None else "N m"
     axes[0].set_ylabel(f"{'angle' if position == 'rad' else 'position'} [{position}]")
@@ -78,17 +80,22 @@ def plot_time_history(trajectory: Trajectory, system=None, title: str | None = N
     axes[2].set_ylabel(f"{'torque' if effort == 'N m' else 'force' if effort == 'N' else 'torque or force'} [{effort}]")
     axes[2].set_xlabel("time [s]")
     for ax in axes:
-        _shade_modes(ax, trajectory)
+        shaded = _shade_modes(ax, trajectory)
         ax.grid(True, alpha=0.3)
         ax.legend(loc="upper right", fontsize="small")
+    if shaded:  # what the shading means, once
+        axes[2].legend(handles=[*axes[2].get_legend_handles_labels()[0],
+                                *(Patch(color=_MODE_COLORS[mode], alpha=0.6, label=mode) for mode in shaded)],
+                       loc="upper right", fontsize="small")
     axes[0].set_title(title or "closed-loop response")
     return fig
 
 
-def _shade_modes(ax, trajectory: Trajectory) -> None:
+def _shade_modes(ax, trajectory: Trajectory) -> list[str]:
+    """Shade each span of a mode with a colour; the modes shaded, in order."""
     modes = trajectory.mode
     if len(modes) == 0:
-        return
+        return []
     changes = np.flatnonzero(modes[1:] != modes[:-1]) + 1
     starts = np.r_[0, changes]
     ends = np.r_[changes, len(modes) - 1]
@@ -98,6 +105,7 @@ def _shade_modes(ax, trajectory: Trajectory) -> None:
             ax.axvspan(trajectory.t[start], trajectory.t[end], color=color, alpha=0.6, lw=0)
     for c in changes:
         ax.axvline(trajectory.t[c], color="0.4", lw=0.8, ls=":")
+    return [mode for mode in dict.fromkeys(map(str, modes)) if mode in _MODE_COLORS]
 
 
 def save_figure(fig, path: str | Path, dpi: int = 150) -> Path:
