@@ -13,10 +13,13 @@ from ..model.scales import natural_frequency
 from .base import Controller, SwitchingController
 from .lqr import LQR
 
-__all__ = ["Supervisor", "HANDOVERS"]
+__all__ = ["Supervisor", "HANDOVERS", "HANDOVER_DECAY"]
 
 #: How balance takes over: at once, or carrying the last torque over (see :class:`Supervisor`).
 HANDOVERS = ("switch", "carry")
+#: The carried torque of the hand-over decays with this time constant, in 1/w0
+#: (93 ms on the RealAIGym robots): short beside a swing, long beside a step.
+HANDOVER_DECAY = 0.5
 
 
 class Supervisor(SwitchingController):
@@ -61,7 +64,8 @@ class Supervisor(SwitchingController):
     handover
         ``"switch"`` or ``"carry"`` (see above).
     decay
-        Time constant (s) of the carried torque (default ``0.5 / w0``,
+        Time constant (s) of the carried torque (default
+        :data:`HANDOVER_DECAY` ``/ w0`` = ``0.5 / w0``,
         :func:`~underact.model.scales.natural_frequency`).
 
     Raises
@@ -88,7 +92,8 @@ class Supervisor(SwitchingController):
         if handover not in HANDOVERS:
             raise InputError(f"handover must be one of {HANDOVERS}, got {handover!r}")
         self.handover = handover
-        self.decay = positive_number(0.5 / natural_frequency(swing_up.system) if decay is None else decay, "decay")
+        self.decay = positive_number(HANDOVER_DECAY / natural_frequency(swing_up.system) if decay is None else decay,
+                                     "decay")
         m = swing_up.system.n_active
         self._last = np.zeros(m)  # the torque applied at the last call
         self._offset = np.zeros(m)  # delta of the last switch

@@ -112,9 +112,6 @@ ENERGY_GAINS = {
 #: the rise's energy on that coast (the actuator cannot put it back there: the
 #: active joints are held). A heuristic bound: above it the coast falls back.
 MAX_COAST_DISSIPATION = 0.5
-#: The carried torque of the hand-over decays with this time constant, in 1/w0
-#: (93 ms on the RealAIGym robots): short beside a swing, long beside a step.
-HANDOVER_DECAY = 0.5
 
 #: Torque weight of the balance LQR, in units of 1 / (M g L)^2 (LQR's own
 #: default is 1): ten times dearer torque cuts the gains 2.6x (K = -319 for
@@ -301,7 +298,7 @@ def swing_up(
     threshold = _threshold(gains, balance, reach)
     exit_threshold = gains.get("exit_threshold", EXIT_RATIO * threshold)
     return Supervisor(swing, balance, threshold=threshold, exit_threshold=exit_threshold, handover=handover,
-                      decay=gains.get("decay", HANDOVER_DECAY / w0))
+                      decay=gains.get("decay"))  # None: the Supervisor's HANDOVER_DECAY / w0
 
 
 def _optimized(system: System, goal, limit, plan, tracking: str, gains: dict) -> Controller:
