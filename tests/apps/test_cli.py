@@ -261,6 +261,11 @@ def test_an_optimized_swing_up_saves_its_plan_and_a_saved_plan_is_tracked_again(
     assert "plan given up:   never" in recovering.stdout  # the model is the plant: the plan is followed
     switch = [re.search(r"swing-up time:\s+(\S+)", done.stdout).group(1) for done in (first, again, recovering)]
     assert switch[0] == switch[1] == switch[2]  # the plan's end, whichever tracker follows it
+    elsewhere = underact("swingup", "realaigym_acrobot", "--method", "optimized", "--plan", plan, "--tracking", "pfl",
+                         "--dt", "0.001", "--duration", "0.1")
+    assert ("underact: warning: --tracking pfl reproduces a plan only at its own step (0.002 s); at --dt 0.001"
+            in elsewhere.stderr)
+    assert "reproduces a plan" not in again.stderr
 
 
 @pytest.mark.parametrize("arguments, said", [

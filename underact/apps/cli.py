@@ -264,6 +264,11 @@ def _optimized_arguments(args, system) -> dict:
 def _step(args, optimized: dict) -> float:
     """--dt, else the plan's step for --method optimized, else 1 ms."""
     if args.dt is not None:
+        if optimized and optimized["tracking"] != "tvlqr" and abs(args.dt - optimized["plan"].step) > 1e-12:
+            warnings.warn(f"--tracking {optimized['tracking']} reproduces a plan only at its own step "
+                          f"({optimized['plan'].step:g} s); at --dt {args.dt:g} the joints it leaves free drift "
+                          "off it (docs/planning.md): leave --dt out, or track with tvlqr", UnderactWarning,
+                          stacklevel=2)
         return args.dt
     return optimized["plan"].step if optimized else 1e-3
 
