@@ -40,6 +40,16 @@ def test_each_term_by_hand(acrobot):
     assert score.score == pytest.approx(expected)
 
 
+@pytest.mark.parametrize("samples, dt, protocol", [(5001, 0.002, True), (2001, 0.002, False), (10001, 0.001, False)])
+def test_a_run_other_than_the_leaderboards_is_marked(acrobot, samples, dt, protocol):
+    """The terms are sums over the samples: 4 s, or 10 s at 1 ms, score
+    differently from the leaderboard's 10 s at 2 ms for the same motion."""
+    hanging = np.zeros((samples, 2))
+    score = ua.realaigym_score(acrobot, run(hanging, hanging, np.zeros((samples, 1)), dt=dt))
+    assert score.protocol is protocol
+    assert ("not the leaderboard's 10 s at 2 ms: compare only with runs like it" in str(score)) is not protocol
+
+
 def test_the_scan_needs_the_second_to_last_logged_sample_up(acrobot):
     up, down = [np.pi, 0.0], [0.0, 0.0]
     q = np.array([up, up, up, down, up, up])  # logged: up, up, up, down, up

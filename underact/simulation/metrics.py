@@ -13,7 +13,7 @@ from ..model.system import System, check_system
 from .trajectory import Trajectory
 
 __all__ = ["SwingUpResult", "evaluate_swing_up", "BALANCE_HOLD", "RealAIGymScore", "realaigym_score",
-           "REALAIGYM_NORMALIZERS"]
+           "REALAIGYM_NORMALIZERS", "REALAIGYM_STEP", "REALAIGYM_DURATION"]
 
 #: Seconds at the end of a run that :func:`evaluate_swing_up` requires balanced, by default.
 BALANCE_HOLD = 3.0
@@ -128,6 +128,9 @@ def _outside_limits(system: System, q: np.ndarray) -> tuple[str, ...]:
 #: RealAIGym's normalizers of the v2 score (``analysis/leaderboard.py``).
 REALAIGYM_NORMALIZERS = {"swing_up_time": 20.0, "energy": 60.0, "torque_cost": 20.0, "smoothness": 0.1,
                          "velocity_cost": 400.0}
+#: The leaderboard's runs: sampled every 2 ms for 10 s. The terms are sums
+#: over the samples, so a score of another run compares only with its like.
+REALAIGYM_STEP, REALAIGYM_DURATION = 0.002, 10.0
 
 
 @dataclass(frozen=True)
@@ -152,6 +155,10 @@ class RealAIGymScore:
     score : float
         ``success * (1 - 1/5 sum_i tanh(pi c_i / n_i))`` over the five terms
         with the normalizers n of :data:`REALAIGYM_NORMALIZERS`.
+    protocol : bool
+        Whether the run is the leaderboard's (:data:`REALAIGYM_DURATION`
+        sampled every :data:`REALAIGYM_STEP`); the score of another run does
+        not compare with the leaderboard's (its text says so).
     """
 
     success: bool
@@ -161,12 +168,15 @@ class RealAIGymScore:
     smoothness: float
     velocity_cost: float
     score: float
+    protocol: bool = True
 
     def __str__(self) -> str:
         verdict = "up" if self.success else "NOT up"
+        off = "" if self.protocol else (f"; not the leaderboard's {REALAIGYM_DURATION:g} s at "
+                                        f"{1000 * REALAIGYM_STEP:g} ms: compare only with runs like it")
         return (f"score {self.score:.3f} ({verdict} from {self.swing_up_time:.2f} s, energy {self.energy:.2f} J, "
                 f"torque cost {self.torque_cost:.2f}, smoothness {self.smoothness:.3f}, "
-                f"velocity cost {self.velocity_cost:.1f})")
+                f"velocity cost {self.velocity_cost:.1f}{off})")
 
 
 def realaigym_score(system: System, trajectory, frame: str = "tip", fraction: float = 0.9) -> RealAIGymScore:
@@ -185,7 +195,8 @@ def realaigym_score(system: System, trajectory, frame: str = "tip", fraction: fl
     system
         The system that ran (its end-effector frame gives the height).
     trajectory
-        The run, sampled at the leaderboard's step (2 ms).
+        The run: the leaderboard's are 10 s sampled every 2 ms (another
+        run is scored all the same, marked ``protocol=False``).
     frame
         The end-effector frame (the bundled RealAIGym models call it ``tip``).
     fraction
@@ -223,7 +234,10 @@ def realaigym_score(system: System, trajectory, frame: str = "tip", fraction: fl
              "smoothness": float(np.sum(np.std(np.diff(u, axis=0), axis=0))),
              "velocity_cost": float(np.sum(step * np.sum(v[:-1] ** 2, axis=1)))}
     penalty = sum(np.tanh(np.pi * value / REALAIGYM_NORMALIZERS[name]) for name, value in costs.items())
-    return RealAIGymScore(bool(success), **costs, score=float(success) * float(1.0 - penalty / 5.0))
+    protocol = (np.allclose(np.diff(trajectory.t), REALAIGYM_STEP, rtol=1e-6, atol=0)
+                and abs(trajectory.duration - REALAIGYM_DURATION) < 0.5 * REALAIGYM_STEP)
+    return RealAIGymScore(bool(success), **costs, score=float(success) * float(1.0 - penalty / 5.0),
+                          protocol=bool(protocol))
 
 
 def _heights(system: System, frame: str, Q: np.ndarray) -> np.ndarray:

@@ -54,6 +54,7 @@ from ..control import StateEstimator, swing_up
 from ..exceptions import InputError, SimulationError, UnderactError
 from ..model import models
 from ..model.system import System, load
+from ..simulation.metrics import REALAIGYM_DURATION, REALAIGYM_STEP
 from ..simulation.simulate import simulate
 from .executors import map_items
 from .journal import open_journal
@@ -66,7 +67,7 @@ __all__ = ["DT", "DURATION", "TORQUE_LIMIT", "ROBOTS", "METHODS", "ESTIMATED", "
            "refusal", "robustness"]
 
 #: The protocol's step (s), duration (s) and limit on the active joint (N m).
-DT, DURATION, TORQUE_LIMIT = 0.002, 10.0, 6.0
+DT, DURATION, TORQUE_LIMIT = REALAIGYM_STEP, REALAIGYM_DURATION, 6.0
 ROBOTS = ("acrobot", "pendubot")
 
 #: underact's entries: label -> swing_up arguments, and whether a
