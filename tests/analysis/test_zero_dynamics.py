@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import re
+import warnings
 
 import numpy as np
 import pytest
@@ -179,6 +180,26 @@ def test_57_conserves_its_first_integral(upright_zd):
     for curve in [*portrait.trajectories, *portrait.separatrices]:
         energy = H(curve.x)
         assert np.ptp(energy) < 1e-6 * max(1.0, np.abs(energy).max())
+
+
+def test_a_continuum_of_equilibria_is_named_not_sampled_as_isolated_points(gymnast):
+    """The gymnast's hands held at q1 = pi/2 by two active joints: one
+    equation (the hands' gravity torque) in two positions, so the equilibria
+    form a curve. Each point found must say so, not be a saddle or a center
+    decided by round-off eigenvalues, and each must be an equilibrium."""
+    zd = NonCollocatedZeroDynamics(gymnast, ua.ConstantReference([np.pi / 2]))
+    with pytest.warns(ua.UnderactWarning, match="the equilibria are not isolated"):
+        equilibria = find_equilibria(zd, starts=4)
+    assert len(equilibria) > 2 and {(e.kind, e.stability, e.isolated) for e in equilibria} == {
+        ("non-isolated", "inconclusive", False)}
+    for e in equilibria:
+        np.testing.assert_allclose(zd(0.0, e.state), 0.0, atol=1e-8)
+
+
+def test_isolated_equilibria_are_not_flagged(upright_zd):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ua.UnderactWarning)
+        assert all(e.isolated for e in find_equilibria(upright_zd))
 
 
 def test_hanging_equilibrium_of_54_is_unstable(arctan_zd):

@@ -6,13 +6,14 @@ classification says so."""
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import root
 
 from .._checks import finite_number, nonnegative_number, positive_integer
-from ..exceptions import InputError
+from ..exceptions import InputError, UnderactWarning
 from ..model.coordinates import wrap_angles
 from .zero_dynamics import ZeroDynamics
 
@@ -130,9 +131,16 @@ class Equilibrium:
     eigenvalues : numpy.ndarray
         Eigenvalues of the Jacobian, sorted by real part.
     kind, stability : str
-        From :func:`classify`.
+        From :func:`classify`; ``"non-isolated"`` and ``"inconclusive"``
+        for a point of a continuum of equilibria.
     hyperbolic : bool
         No eigenvalue on the imaginary axis.
+    isolated : bool
+        Whether the equilibrium equations (the highest derivatives' rows of
+        the field) have a full-rank Jacobian in the joint positions there.
+        When not, the equilibria form a continuum through it, the Jacobian
+        has eigenvalues at zero (computed as round-off, which no sign
+        classifies) and the point found is one sample of the set.
     """
 
     state: np.ndarray
@@ -141,6 +149,7 @@ class Equilibrium:
     kind: str
     stability: str
     hyperbolic: bool
+    isolated: bool = True
 
     @property
     def inconclusive(self) -> bool:
@@ -247,7 +256,14 @@ def find_equilibria(
         if not any(np.max(np.abs(wrap_angles(x - y, zd.angles))) < 1e-6 for y in found):
             found.append(x)
     found.sort(key=lambda x: tuple(np.round(x, 9)))
-    return [_equilibrium(zd, x, t) for x in found]
+    equilibria = [_equilibrium(zd, x, t) for x in found]
+    continuum = [e for e in equilibria if not e.isolated]
+    if continuum:
+        warnings.warn(f"{zd!r}: the equilibria are not isolated (the equilibrium equations' Jacobian in the "
+                      f"positions is singular at {np.round(continuum[0].state, 6).tolist()}): they form a "
+                      f"continuum, of which the {len(continuum)} points found are samples, classified "
+                      "'non-isolated'", UnderactWarning, stacklevel=2)
+    return equilibria
 
 
 def _field_scale(zd: ZeroDynamics, t: float, x0: np.ndarray) -> float:
@@ -259,5 +275,15 @@ def _equilibrium(zd: ZeroDynamics, x: np.ndarray, t: float) -> Equilibrium:
     J = jacobian(zd, x, t)
     lam = np.linalg.eigvals(J)
     lam = lam[np.lexsort((lam.imag, lam.real))]
+    k = len(zd.joints)
+    singular = np.linalg.svd(J[-k:, :k], compute_uv=False)  # the top derivatives' rows, the positions' columns
+    if singular[-1] <= _CONTINUUM * max(singular[0], 1.0):
+        return Equilibrium(x, J, lam, "non-isolated", "inconclusive", False, isolated=False)
     kind, stability, hyperbolic = classify(lam)
     return Equilibrium(x, J, lam, kind, stability, hyperbolic)
+
+
+#: Relative size of the smallest singular value of the equilibrium equations'
+#: Jacobian below which it is singular: the finite-difference Jacobian is
+#: good to about 1e-8, and the gymnast's continuum reads 1e-13.
+_CONTINUUM = 1e-7
