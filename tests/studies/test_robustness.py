@@ -161,6 +161,9 @@ def test_battery_table_json_and_figure(tiny_serial, tmp_path):
     assert repr(tiny_serial) == (f"BatteryResult(acrobot, collocated, {len(tiny_serial.records)} perturbed runs of 3 "
                                  f"effects, score {tiny_serial.score:.0%})")
     table = tiny_serial.table()
+    assert table.splitlines()[0] == (f"acrobot, collocated: nominal run balanced from "
+                                     f"{tiny_serial.nominal['swing_up_time']:.2f} s" if tiny_serial.nominal["success"]
+                                     else "acrobot, collocated: nominal run NOT balanced")
     assert "velocity_noise" in table and "overall score" in table
     saved = json.loads(tiny_serial.save(tmp_path / "battery.json").read_text())
     assert set(saved["category_success"]) == {"model", "noise", "disturbance"}
@@ -288,7 +291,8 @@ def no_simulation(monkeypatch):
     (lambda s: battery(s, effects=[]), "effects must name at least one effect"),
     (lambda s: basin(s, torque_limit=0.0), "torque_limit must be positive"),
     (lambda s: basin(s, x="q7"), "unknown state coordinate"),
-    (lambda s: gain_sweep(s, x="stiffness"), "not a gain"),
+    (lambda s: gain_sweep(s, x="stiffness"), "x='stiffness' is not a gain of the collocated recipe"),
+    (lambda s: gain_sweep(s, method="energy", x="R"), r"y='kd' \(the default\) is not a gain of the energy recipe"),
     (lambda s: gain_sweep(s, x_factors=[-1.0, 1.0]), "must be positive"),
     (lambda s: basin(s, center=["a"] * 4), "center must be a state"),
     (lambda s: basin(s, center=[np.nan, 0.0, 0.0, 0.0]), "4 finite numbers"),

@@ -115,10 +115,9 @@ class BatteryResult:
         str
             The table, one line per effect and per category.
         """
-        nominal = "balanced" if self.nominal["success"] else "NOT balanced"
         when = self.nominal.get("swing_up_time")
-        lines = [f"{self.system}, {self.controller['method']}: nominal run {nominal}"
-                 + (f" at {when:.2f} s" if when is not None else ""),
+        nominal = f"balanced from {when:.2f} s" if self.nominal["success"] else "NOT balanced"
+        lines = [f"{self.system}, {self.controller['method']}: nominal run {nominal}",
                  f"{'effect':<16}{'unit':<11}success at each size"]
         for effect, rows in self.effect_success().items():
             cells = "  ".join(f"{size:.3g}: {fraction:4.0%}" for size, fraction in rows)

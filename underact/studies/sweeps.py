@@ -192,13 +192,17 @@ def basin(
                 _label(system, iy), xs, ys, cells)
 
 
+#: The gains a sweep varies unless told (the collocated recipe's outer loop).
+_DEFAULT_AXES = {"x": "kp", "y": "kd"}
+
+
 def gain_sweep(
     system: System,
     method: str = "collocated",
     torque_limit=None,
     gains: Mapping | None = None,
-    x: str = "kp",
-    y: str | None = "kd",
+    x: str = _DEFAULT_AXES["x"],
+    y: str | None = _DEFAULT_AXES["y"],
     x_factors: Sequence[float] | None = None,
     y_factors: Sequence[float] | None = None,
     resolution: int = 7,
@@ -248,9 +252,10 @@ def gain_sweep(
     criterion = criterion or Criterion()
     defaults = spec.defaults(system)
     names = [x] if y is None else [x, y]
-    for name in names:
+    for axis, name in zip("xy", names):
         if name not in defaults:
-            raise InputError(f"{name!r} is not a gain of the {method} recipe (it has {sorted(defaults)})")
+            raise InputError(f"{axis}={name!r}{' (the default)' if name == _DEFAULT_AXES[axis] else ''} is not a "
+                             f"gain of the {method} recipe (it has {sorted(defaults)})")
     if x == y:
         raise InputError(f"the two axes must differ, got {x!r} twice")
     resolution = positive_integer(resolution, "resolution")
