@@ -95,6 +95,16 @@ def test_a_line_nested_past_pythons_stack_is_a_damaged_line(tmp_path):
         Journal(path, HEADER)
 
 
+def test_a_journal_over_the_read_limit_is_refused_before_it_is_read(tmp_path, monkeypatch):
+    path = tmp_path / "runs.jsonl"
+    with Journal(path, HEADER) as journal:
+        for i in range(50):
+            journal.record(f"item{i}", i)
+    monkeypatch.setenv("UNDERACT_MAX_FILE_BYTES", "1000")
+    with pytest.raises(ua.InputError, match=r"runs.jsonl is \d+ bytes, over the 1000-byte limit"):
+        Journal(path, HEADER)
+
+
 def test_a_symbolic_link_is_not_followed_out_of_the_folder(tmp_path):
     elsewhere = tmp_path / "elsewhere.jsonl"
     link = tmp_path / "out" / "runs.jsonl"

@@ -698,6 +698,14 @@ def test_a_relative_package_folder_is_the_working_folders(tmp_path, monkeypatch)
                                                                                      tmp_path / "x.html"))
 
 
+def test_a_mesh_over_the_read_limit_is_refused_before_it_is_loaded(tmp_path, monkeypatch):
+    pendulum = ua.load(DOUBLE_PENDULUM, passive=["joint1"])
+    monkeypatch.setenv("UNDERACT_MAX_FILE_BYTES", "100000")  # over the URDF, under its base's 604 kB mesh
+    with pytest.raises(ua.InputError, match=r"base_link\.stl is \d+ bytes, over the 100000-byte limit"):
+        export_html(pendulum, two_modes(pendulum), tmp_path / "x.html")
+    assert not (tmp_path / "x.html").exists()
+
+
 def test_a_package_folder_that_does_not_exist_is_refused(tmp_path):
     with pytest.raises(ua.ModelError, match=re.escape(f"package folder '{tmp_path / 'nowhere'}' is not a folder")):
         ua.load(DOUBLE_PENDULUM, passive=["joint1"], package_dirs=[tmp_path / "nowhere"])

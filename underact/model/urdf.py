@@ -197,6 +197,7 @@ def resolve_meshes(document: UrdfDocument, package_dirs: Sequence[str | Path]) -
                 outside.append((link.get("name", ""), found))
                 link.remove(visual)  # never read: a page would carry the file
                 continue
+            check_size(found)  # before the mesh loader and a page read it whole
             mesh.set("filename", str(found))
             meshes.append((link.get("name", ""), found))
     return MeshReport(ET.tostring(robot, encoding="unicode"), tuple(missing), tuple(outside), tuple(meshes))

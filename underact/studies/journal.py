@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import check_size
 from ..exceptions import InputError, UnderactWarning
 
 __all__ = ["Journal", "open_journal", "jsonable"]
@@ -75,6 +76,7 @@ class Journal:
                              "wait for it to finish, or choose another file") from None
 
     def _read(self) -> None:
+        check_size(self.path)
         lines = self.path.read_bytes().split(b"\n")
         try:
             header = json.loads(lines[0].decode("utf-8")).get("header")
