@@ -706,6 +706,20 @@ def test_a_mesh_over_the_read_limit_is_refused_before_it_is_loaded(tmp_path, mon
     assert not (tmp_path / "x.html").exists()
 
 
+def test_a_run_of_another_robot_with_the_same_joints_is_warned_about(acrobot, pendubot, tmp_path):
+    """Same joint names, another active joint: the Acrobot's run on the Pendubot."""
+    assert acrobot.joint_names == pendubot.joint_names and acrobot.active_joints != pendubot.active_joints
+    made = two_modes(acrobot)
+    run = ua.Trajectory(made.t, made.q, made.v, made.tau, made.mode, made.joint_names, acrobot.active_joints)
+    with pytest.warns(ua.UnderactWarning, match=r"the trajectory's torques are for \['elbow'\], but .*pendubot"
+                                                r"\.urdf's active joints are \['shoulder'\]"):
+        export_html(pendubot, run, tmp_path / "x.html")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ua.UnderactWarning)
+        export_html(acrobot, run, tmp_path / "y.html")
+        export_html(pendubot, made, tmp_path / "z.html")  # unnamed torques: nothing to compare
+
+
 def test_a_package_folder_that_does_not_exist_is_refused(tmp_path):
     with pytest.raises(ua.ModelError, match=re.escape(f"package folder '{tmp_path / 'nowhere'}' is not a folder")):
         ua.load(DOUBLE_PENDULUM, passive=["joint1"], package_dirs=[tmp_path / "nowhere"])

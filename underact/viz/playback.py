@@ -647,6 +647,11 @@ def _columns(system: System, trajectory: Trajectory) -> np.ndarray:
     matched by name (a file's columns may come in another order); unnamed
     columns (``q0, q1, ...``) are taken in order."""
     _check_trajectory(system, trajectory)
+    torques = list(trajectory.active_joints)
+    if torques != [f"tau{i}" for i in range(len(torques))] and sorted(torques) != sorted(system.active_joints):
+        warnings.warn(f"the trajectory's torques are for {torques}, but {system.source}'s active joints are "
+                      f"{list(system.active_joints)}: is it a run of another robot? (playback shows its positions)",
+                      UnderactWarning, stacklevel=4)
     names = list(trajectory.joint_names)
     if names == [f"q{i}" for i in range(system.n)] or names == list(system.joint_names):
         return trajectory.q
