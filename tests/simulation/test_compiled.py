@@ -5,6 +5,7 @@ the Python loop still runs."""
 
 from __future__ import annotations
 
+import importlib
 import sys
 import warnings
 
@@ -306,6 +307,21 @@ def test_a_progress_bar_splits_the_run_without_changing_it():
     np.testing.assert_array_equal(whole.q, split.q)
     np.testing.assert_array_equal(whole.tau, split.tau)
     assert controller.switch_times == switches
+
+
+def test_a_long_run_is_split_into_calls_ctrl_c_can_come_between_without_changing_it(monkeypatch):
+    """A signal is heard only between compiled calls: a long run is several."""
+    loop = importlib.import_module("underact.simulation.simulate")  # the module, not the function
+    system = SYSTEMS["gymnast"]
+    controller = recipe("gymnast", "collocated")
+    whole = ua.simulate(system, controller, *start(system), duration=2.0, control_dt=0.003, substeps=2)
+    calls, run = [], loop.run
+    monkeypatch.setattr(loop, "run", lambda *args: calls.append(args[9]) or run(*args))  # args[9]: the count
+    monkeypatch.setattr(loop, "STEPS_PER_CALL", 700)
+    split = ua.simulate(system, controller, *start(system), duration=2.0, control_dt=0.003, substeps=2)
+    assert calls == [699, 699, 602]  # 2,000 steps of 1 ms, each call whole control periods of 3 steps
+    np.testing.assert_array_equal(whole.q, split.q)
+    np.testing.assert_array_equal(whole.tau, split.tau)
 
 
 def test_the_progress_bar_says_when_the_loop_compiles(capsys, monkeypatch):

@@ -15,6 +15,9 @@ from .trajectory import Trajectory
 
 #: The progress bar's label, and its label while numba compiles the loop.
 SIMULATING, COMPILING = "simulate", "compile (first use; cached)"
+#: Most steps of one call into the compiled loop (a few tenths of a second):
+#: Ctrl-C is heard only between calls, and a 10 s run at 1 ms is still one.
+STEPS_PER_CALL = 100_000
 
 __all__ = ["simulate"]
 
@@ -102,7 +105,8 @@ def simulate(
 
 
 def _compiled_loop(system, controller, program, q, v, dt, steps, control_every, substeps, progress):
-    """The whole run in compiled code (several calls with a progress bar, each starting at a control step)."""
+    """The whole run in compiled code, in calls of at most :data:`STEPS_PER_CALL` steps (a hundredth of the
+    run with a progress bar), each starting at a control step."""
     n, m = system.n, system.n_active
     out_q, out_v, out_tau = np.empty((steps + 1, n)), np.empty((steps + 1, n)), np.empty((steps + 1, m))
     out_mode, saturated = np.zeros(steps + 1, dtype=np.int8), np.zeros(steps + 1, dtype=bool)
@@ -110,7 +114,7 @@ def _compiled_loop(system, controller, program, q, v, dt, steps, control_every, 
     plant, active = system.compiled_body(), system.active_index
     own_terms = plant_is_the_model(plant, program)  # once, not per call of a run split by the progress bar
     bar = _progress_bar(steps, progress)
-    chunk = steps if bar is None else control_every * max(1, steps // 100 // control_every)
+    chunk = control_every * max(1, min(STEPS_PER_CALL, steps if bar is None else steps // 100) // control_every)
     if bar is not None and not loop_is_compiled(plant, active, program):
         bar.set_description(COMPILING)  # else a first run sits at 0 % for a minute
     first = 0
