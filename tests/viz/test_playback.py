@@ -652,7 +652,7 @@ def test_a_mesh_outside_the_urdf_folder_is_not_read(tmp_path):
     not carry the file, the link is a rod, and naming the folder draws it."""
     moved = _mesh_outside_the_folder(tmp_path)
     pendulum = ua.load(moved, passive=["joint1"])
-    with pytest.warns(ua.MeshWarning, match=r"link2\.stl of link 'link2' lies outside the URDF's folder .* not read"):
+    with pytest.warns(ua.MeshWarning, match=r"link2\.stl of link 'link2' lies outside the URDF's folder, .* not read"):
         meshes = _drawn_meshes(export_html(pendulum, two_modes(pendulum), tmp_path / "x.html"))
     secret = (tmp_path / "elsewhere" / "link2.stl").read_bytes()
     assert "/meshcat/underact/robot/joint2/link2_0" not in meshes and secret not in meshes.values()
@@ -664,12 +664,33 @@ def test_a_mesh_outside_the_urdf_folder_is_not_read(tmp_path):
     assert meshes["/meshcat/underact/robot/joint2/link2_0"] == secret
 
 
+def test_a_ros_packages_meshes_beside_its_urdf_folder_are_drawn(tmp_path):
+    """pkg/urdf/robot.urdf naming ../meshes/link2.stl: the package is the folder chosen."""
+    package = tmp_path / "pkg"
+    (package / "meshes").mkdir(parents=True)
+    (package / "package.xml").write_text("<package format='3'><name>pkg</name></package>")
+    stl = (DOUBLE_PENDULUM.parents[1] / "meshes" / "link2.stl").read_bytes()
+    (package / "meshes" / "link2.stl").write_bytes(stl)
+    moved = _mesh_outside_the_folder(tmp_path)
+    urdf = package / "urdf" / "robot.urdf"
+    urdf.parent.mkdir()
+    urdf.write_text(moved.read_text().replace("../elsewhere/link2.stl", "../meshes/link2.stl"))
+    pendulum = ua.load(urdf, passive=["joint1"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ua.MeshWarning)
+        assert _drawn_meshes(export_html(pendulum, two_modes(pendulum), tmp_path / "x.html"))[
+            "/meshcat/underact/robot/joint2/link2_0"] == stl
+    (package / "package.xml").unlink()  # no package: the URDF's folder alone
+    with pytest.warns(ua.MeshWarning, match="lies outside the URDF's folder"):
+        export_html(pendulum, two_modes(pendulum), tmp_path / "y.html")
+
+
 def test_a_symlink_out_of_the_urdf_folder_is_not_followed(tmp_path):
     moved = _mesh_outside_the_folder(tmp_path)
     (moved.parent / "link2.stl").symlink_to(tmp_path / "elsewhere" / "link2.stl")
     moved.write_text(moved.read_text().replace("../elsewhere/link2.stl", "link2.stl"))
     pendulum = ua.load(moved, passive=["joint1"])
-    with pytest.warns(ua.MeshWarning, match="outside the URDF's folder"):
+    with pytest.warns(ua.MeshWarning, match=rf"link2.stl \(a link to {tmp_path / 'elsewhere' / 'link2.stl'}\)"):
         meshes = _drawn_meshes(export_html(pendulum, two_modes(pendulum), tmp_path / "x.html"))
     assert (tmp_path / "elsewhere" / "link2.stl").read_bytes() not in meshes.values()
 

@@ -176,11 +176,12 @@ def resolve_meshes(document: UrdfDocument, package_dirs: Sequence[str | Path]) -
     """Find the file of every visual mesh: ``package://NAME/rest`` in
     ``package_dirs`` (each a folder holding package folders), other paths as
     the normalized document has them (absolute). A mesh whose file (symlinks
-    followed) lies outside the URDF's folder and the package folders is
-    left out like a missing one: no path a URDF names leaves the folders
-    the user chose."""
+    followed) lies outside the URDF's folder, its ROS package (the nearest
+    folder above it with a ``package.xml``: ``pkg/urdf/`` beside
+    ``pkg/meshes/``) and the package folders is left out like a missing
+    one: no path a URDF names leaves the folders the user chose."""
     robot = ET.fromstring(document.text)
-    roots = [document.folder.resolve(), *(Path(p).resolve() for p in package_dirs)]
+    roots = [document.folder.resolve(), *_package_roots(document.folder), *(Path(p).resolve() for p in package_dirs)]
     missing, outside, meshes = [], [], []
     for link in robot.iter("link"):
         for visual in list(link.findall("visual")):
@@ -201,6 +202,17 @@ def resolve_meshes(document: UrdfDocument, package_dirs: Sequence[str | Path]) -
             mesh.set("filename", str(found))
             meshes.append((link.get("name", ""), found))
     return MeshReport(ET.tostring(robot, encoding="unicode"), tuple(missing), tuple(outside), tuple(meshes))
+
+
+def _package_roots(folder: Path) -> list[Path]:
+    """The ROS package holding ``folder`` (the nearest folder at or above it
+    with a ``package.xml``), as it is and where its ``package.xml`` links to
+    (a colcon ``--symlink-install`` tree links into the sources); none
+    outside a package."""
+    for candidate in [folder.absolute(), *folder.absolute().parents]:
+        if (candidate / "package.xml").is_file():
+            return [candidate.resolve(), (candidate / "package.xml").resolve().parent]
+    return []
 
 
 def build_visual_model(model: pin.Model, text: str, package_dirs: Sequence[str | Path],
@@ -336,7 +348,8 @@ def _absolute_mesh_paths(robot: ET.Element, folder: Path) -> None:
         if not written or written.startswith("package://"):
             continue
         path = Path(written.removeprefix("file://"))
-        mesh.set("filename", str(path if path.is_absolute() else (folder / path).resolve()))
+        # ".." removed, symlinks kept: what the file names (resolve_meshes checks where links lead)
+        mesh.set("filename", os.path.normpath(path if path.is_absolute() else folder.absolute() / path))
 
 
 class _Captured:

@@ -441,10 +441,12 @@ def _checked_visuals(system: System) -> tuple[MeshReport, pin.GeometryModel] | N
         warnings.warn(f"{system.urdf_path}: mesh {mesh} of link {link!r} not found (package:// paths are looked "
                       f"up in {system.package_dirs}); the link is drawn as a rod", MeshWarning, stacklevel=4)
     for link, mesh in report.outside:
-        warnings.warn(f"{system.urdf_path}: mesh {mesh} of link {link!r} lies outside the URDF's folder and the "
-                      f"package folders {[str(p) for p in system.package_dirs]}; it is not read (a page would carry "
-                      "the file) and the link is drawn as a rod: pass its folder as a package folder to draw it",
-                      MeshWarning, stacklevel=4)
+        target = mesh.resolve()
+        where = f"{mesh}" + (f" (a link to {target})" if target != mesh.absolute() else "")
+        warnings.warn(f"{system.urdf_path}: mesh {where} of link {link!r} lies outside the URDF's folder, its ROS "
+                      f"package and the package folders {[str(p) for p in system.package_dirs]}; it is not read (a "
+                      f"page would carry the file) and the link is drawn as a rod: to draw it, pass "
+                      f"package_dirs=[{str(target.parent)!r}] (--package-dir)", MeshWarning, stacklevel=4)
     return report, build_visual_model(system.model, report.text, system.package_dirs, system.urdf_path)
 
 
