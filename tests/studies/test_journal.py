@@ -9,6 +9,7 @@ import multiprocessing
 import os
 import subprocess
 import sys
+import warnings
 
 import pytest
 
@@ -48,7 +49,7 @@ def test_a_second_process_is_refused_while_the_first_writes_and_nothing_is_lost(
     assert writer.exitcode == 0
     with Journal(path, HEADER) as journal:
         assert journal.done == {"first": {"value": 1}, "second": {"value": 2}}
-    assert [json.loads(line) for line in path.read_text().splitlines()][0] == {"header": HEADER}  # one header
+    assert [json.loads(line) for line in path.read_text().splitlines()][0] == {"header": HEADER, "format": 2}
 
 
 def test_damaged_lines_are_skipped_and_reported_and_the_rest_resumes(tmp_path):
@@ -79,6 +80,29 @@ def test_an_edited_or_unchecked_entry_is_run_again(tmp_path):
     with pytest.warns(ua.UnderactWarning, match=r"skipped 2 damaged or edited line\(s\) \[2, 4\]"):
         with Journal(path, HEADER) as journal:
             assert journal.done == {"b": {"success": False, "error": 0.2}}
+
+
+def test_a_journal_of_an_older_format_is_refused_by_name_and_left_as_it_was(tmp_path):
+    """Before entries carried checks the first line had no format: its entries cannot be told from edited ones."""
+    path = tmp_path / "runs.jsonl"
+    old = (json.dumps({"header": HEADER}) + "\n" + json.dumps({"key": "a", "result": 1}) + "\n").encode()
+    path.write_bytes(old)
+    with pytest.raises(ua.InputError, match=f"{path} was written by another version of underact "
+                                            r"\(journal format 1, this one writes 2\)"):
+        Journal(path, HEADER)
+    assert path.read_bytes() == old
+
+
+def test_a_result_with_number_keys_resumes(tmp_path):
+    """JSON makes object keys strings: the check is of the result as read back."""
+    path = tmp_path / "runs.jsonl"
+    with Journal(path, HEADER) as journal:
+        journal.record("a", {1: "one", "pair": (2, 3)})
+        assert journal.done == {"a": {"1": "one", "pair": [2, 3]}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with Journal(path, HEADER) as journal:
+            assert journal.done == {"a": {"1": "one", "pair": [2, 3]}}
 
 
 def test_a_line_nested_past_pythons_stack_is_a_damaged_line(tmp_path):

@@ -17,7 +17,11 @@ import numpy as np
 from .._files import check_size
 from ..exceptions import InputError, UnderactWarning
 
-__all__ = ["Journal", "open_journal", "jsonable"]
+__all__ = ["Journal", "open_journal", "jsonable", "FORMAT"]
+
+#: The journal's format, in its first line: 2 since entries carry checks. A
+#: journal of an older format is refused by name (its entries cannot be checked).
+FORMAT = 2
 
 
 class Journal:
@@ -63,7 +67,7 @@ class Journal:
             if os.fstat(self._fd).st_size > 0:
                 self._read()
             else:
-                self._append({"header": self.header})
+                self._append({"header": self.header, "format": FORMAT})
         except BaseException:
             self.close()
             raise
@@ -79,12 +83,17 @@ class Journal:
         check_size(self.path)
         lines = self.path.read_bytes().split(b"\n")
         try:
-            header = json.loads(lines[0].decode("utf-8")).get("header")
+            first = json.loads(lines[0].decode("utf-8"))
+            header, written_as = first.get("header"), first.get("format", 1)
         except (UnicodeDecodeError, ValueError, AttributeError, RecursionError):
             header = None
         if header is None:
             raise InputError(f"{self.path} is not a journal (its first line is not a job header); remove it "
                              "or choose another file")
+        if written_as != FORMAT:
+            raise InputError(f"{self.path} was written by another version of underact (journal format "
+                             f"{written_as!r}, this one writes {FORMAT}), whose entries cannot be checked; remove "
+                             "it or choose another file")
         if header != self.header:
             raise InputError(f"{self.path} holds the results of another job; remove it or choose another file")
         if lines[-1]:  # the last line was cut short: the next entry starts on a line of its own
@@ -112,6 +121,7 @@ class Journal:
         result
             Its result (JSON-able).
         """
+        result = json.loads(json.dumps(result))  # as a resumed job reads it back (keys become strings)
         self.done[key] = result
         self._append({"key": key, "result": result, "check": _check(key, result)})
 
