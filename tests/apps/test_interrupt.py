@@ -7,6 +7,7 @@ import importlib
 import signal
 import subprocess
 import sys
+import threading
 import warnings
 
 import numpy as np
@@ -70,7 +71,12 @@ def test_sigint_to_the_running_command_exits_130_without_a_traceback(tmp_path):
     out = tmp_path / "run.csv"
     command = subprocess.Popen([sys.executable, "-X", "importtime", "-m", "underact", "swingup", "acrobot",
                                 "--duration", "1000", "--csv", str(out)],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               # a runner started with SIGINT ignored (nohup, "pytest &") passes that on
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = threading.Timer(600, command.kill)  # should it never get there: the loop below ends with stderr
+    deadline.daemon = True
+    deadline.start()
     try:
         lines = []
         for line in command.stderr:  # until the end of stderr, should the command never get there
@@ -81,6 +87,7 @@ def test_sigint_to_the_running_command_exits_130_without_a_traceback(tmp_path):
         assert "underact.studies" in lines[-1], "".join(lines[-20:])
         stdout, rest = command.communicate(timeout=300)
     finally:
+        deadline.cancel()
         command.kill()
         command.wait()
     stderr = "".join(lines) + rest

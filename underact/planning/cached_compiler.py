@@ -49,12 +49,19 @@ _CHECK = hashlib.sha256().digest_size
 
 def _restore(cached: str, output: str) -> bool:
     """Write the output a cache entry holds to ``output``; False (and the
-    entry removed) when the entry does not match its check."""
-    with open(cached, "rb") as read:
-        entry = read.read()
+    entry removed) when the entry does not match its check, or is gone (a
+    parallel build removed it)."""
+    try:
+        with open(cached, "rb") as read:
+            entry = read.read()
+    except FileNotFoundError:
+        return False
     contents, check = entry[:-_CHECK], entry[-_CHECK:]
     if len(entry) <= _CHECK or hashlib.sha256(contents).digest() != check:
-        os.remove(cached)
+        try:
+            os.remove(cached)
+        except FileNotFoundError:
+            pass
         return False
     with open(output, "wb") as write:
         write.write(contents)
@@ -83,7 +90,7 @@ def main(argv: list[str]) -> int:
     source, output = _input_and_output(arguments, mode)
     cached = os.path.join(cache, _key(compiler, mode, arguments, source, output) + (".o" if mode == "compile"
                                                                                       else ".so"))
-    if os.path.exists(cached) and _restore(cached, output):
+    if _restore(cached, output):
         return 0
     import subprocess
 
