@@ -218,6 +218,7 @@ def read_npz(path: Path, names: tuple[str, ...], limit: int | None = None) -> di
 
 
 def _array_header(member: IO[bytes]) -> tuple[tuple[int, ...], bool, np.dtype]:
+    """(shape, Fortran order, dtype) from an .npy member's header, its data unread."""
     version = np.lib.format.read_magic(member)
     if version == (1, 0):
         return np.lib.format.read_array_header_1_0(member)

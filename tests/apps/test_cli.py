@@ -55,7 +55,8 @@ def test_a_bad_option_value_is_a_usage_error_naming_the_option(command, message,
 
 @pytest.mark.parametrize("command, message", [
     (["swingup", "acrobot", "--dt", "5", "--duration", "1"], "--dt 5 is longer than --duration 1"),
-    (["robustness", "acrobot", "--effects", "mass", "bogus"], "--effects: unknown ['bogus']; known: mass, com,"),
+    (["robustness", "acrobot", "--effects", "mass", "bogus"],
+     "--effects: unknown effect 'bogus'; known effects: mass, com,"),
 ])
 def test_options_the_command_can_judge_before_any_work_are_usage_errors(command, message, capsys):
     from underact.apps.cli import main

@@ -742,7 +742,7 @@ def test_a_run_of_another_robot_with_the_same_joints_is_warned_about(acrobot, pe
 
 
 def test_a_package_folder_that_does_not_exist_is_refused(tmp_path):
-    with pytest.raises(ua.ModelError, match=re.escape(f"package folder '{tmp_path / 'nowhere'}' is not a folder")):
+    with pytest.raises(ua.ModelError, match=re.escape(f"package folder '{tmp_path / 'nowhere'}' does not exist")):
         ua.load(DOUBLE_PENDULUM, passive=["joint1"], package_dirs=[tmp_path / "nowhere"])
 
 

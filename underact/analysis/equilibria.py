@@ -138,7 +138,8 @@ class Equilibrium:
     isolated : bool
         Whether the equilibrium equations (the highest derivatives' rows of
         the field) have a full-rank Jacobian in the joint positions there.
-        When not, the equilibria form a continuum through it, the Jacobian
+        When not, the equilibrium is degenerate or, as a rule, the
+        equilibria form a continuum through it; the Jacobian
         has eigenvalues at zero (computed as round-off, which no sign
         classifies) and the point found is one sample of the set.
     """
@@ -259,10 +260,10 @@ def find_equilibria(
     equilibria = [_equilibrium(zd, x, t) for x in found]
     continuum = [e for e in equilibria if not e.isolated]
     if continuum:
-        warnings.warn(f"{zd!r}: the equilibria are not isolated (the equilibrium equations' Jacobian in the "
-                      f"positions is singular at {np.round(continuum[0].state, 6).tolist()}): they form a "
-                      f"continuum, of which the {len(continuum)} points found are samples, classified "
-                      "'non-isolated'", UnderactWarning, stacklevel=2)
+        warnings.warn(f"{zd!r}: the equilibria are not isolated, or degenerate (the equilibrium equations' "
+                      f"Jacobian in the positions is singular at {np.round(continuum[0].state, 6).tolist()}): "
+                      f"where they form a continuum, the {len(continuum)} points found are samples of it; they "
+                      "are classified 'non-isolated'", UnderactWarning, stacklevel=2)
     return equilibria
 
 
@@ -285,5 +286,5 @@ def _equilibrium(zd: ZeroDynamics, x: np.ndarray, t: float) -> Equilibrium:
 
 #: Relative size of the smallest singular value of the equilibrium equations'
 #: Jacobian below which it is singular: the finite-difference Jacobian is
-#: good to about 1e-8, and the gymnast's continuum reads 1e-13.
+#: good to about 1e-9, and the gymnast's continuum reads 1e-13 to 3e-11.
 _CONTINUUM = 1e-7

@@ -371,6 +371,7 @@ def _check_outputs(args) -> None:
 
 
 def _input_name(option: str) -> str:
+    """An input option as the usage line names it: URDF, TRAJ's name, or --plan."""
     return option.upper() if option in ("urdf", "trajectory") else f"--{option}"
 
 
@@ -487,12 +488,14 @@ def run_robustness(args) -> int:
     from ..studies import runs
     from ..studies.battery import battery
     from ..studies.executors import executor_from
-    from ..studies.perturbations import EFFECTS
+    from ..studies.perturbations import find_effect
     from ..viz.studies import plot_battery
 
-    unknown = [name for name in args.effects or () if name not in EFFECTS]
-    if unknown:
-        raise UsageError(f"--effects: unknown {unknown}; known: {', '.join(EFFECTS)}")
+    for name in args.effects or ():
+        try:
+            find_effect(name)
+        except InputError as err:
+            raise UsageError(f"--effects: {err}") from None
     system = _load(args)
     # the robot's name comes from the file: it names one folder here, never a path
     out = Path(args.out or f"robustness-{safe_name(system.model.name)}")
@@ -553,9 +556,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         From argparse: code 2 for a bad command line, 0 after ``--help`` or
         ``--version``.
     """
-    for stream in (sys.stdout, sys.stderr):  # a name the terminal's encoding lacks is escaped, not a crash
-        if hasattr(stream, "reconfigure"):
-            stream.reconfigure(errors="backslashreplace")
+    streams = [stream for stream in (sys.stdout, sys.stderr) if hasattr(stream, "reconfigure")]
+    handling = [stream.errors for stream in streams]
+    for stream in streams:  # a name the terminal's encoding lacks is escaped, not a crash
+        stream.reconfigure(errors="backslashreplace")
+    try:
+        return _run(argv)
+    finally:
+        for stream, errors in zip(streams, handling):
+            stream.reconfigure(errors=errors)
+
+
+def _run(argv: Sequence[str] | None) -> int:
+    """:func:`main` with the streams set up."""
     parser = build_parser()
     args = parser.parse_args(argv)
     shown_as, warnings.formatwarning = warnings.formatwarning, _warning_line

@@ -131,6 +131,7 @@ def run_leaderboard(robots=("acrobot", "pendubot"), methods=None, duration: floa
 
 
 def _figure_path(figures: str | Path, robot: str, label: str) -> Path:
+    """Where an entry's time-history figure goes: ``acrobot-optimized-TVLQR.png``."""
     return Path(figures) / f"{robot}-{label.replace(' ', '-').replace('(', '').replace(')', '')}.png"
 
 

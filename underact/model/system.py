@@ -901,7 +901,8 @@ def _folders(package_dirs) -> list[Path]:
         raise ModelError(f"package_dirs must be a folder or a list of folders, got {package_dirs!r}")
     for folder in folders:
         if not Path(folder).is_dir():
-            raise ModelError(f"package folder {str(folder)!r} is not a folder")
+            raise ModelError(f"package folder {str(folder)!r} "
+                             f"{'is not a folder' if Path(folder).exists() else 'does not exist'}")
     return [Path(folder).absolute() for folder in folders]
 
 

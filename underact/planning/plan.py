@@ -267,18 +267,21 @@ def _number(meta: dict, key: str) -> float:
 
 
 def _count(meta: dict, key: str) -> int:
+    """A whole number >= 0 of the plan's metadata (not 3.7, not true)."""
     if not isinstance(meta[key], int) or isinstance(meta[key], bool) or meta[key] < 0:
         raise ValueError(f"{key} must be a whole number >= 0, got {meta[key]!r}")
     return meta[key]
 
 
 def _text(meta: dict, key: str) -> str:
+    """A text entry of the plan's metadata."""
     if not isinstance(meta[key], str):
         raise ValueError(f"{key} must be text, got {meta[key]!r}")
     return meta[key]
 
 
 def _costs(meta: dict) -> dict[str, float]:
+    """The cost's terms of the plan's metadata, each a number."""
     costs = meta["costs"]
     if not isinstance(costs, dict) or not all(is_real_number(value) for value in costs.values()):
         raise ValueError(f"costs must map the cost's terms to numbers, got {costs!r}")

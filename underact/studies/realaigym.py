@@ -523,12 +523,15 @@ def refusal(error: UnderactError) -> str:
 
 def _known_names(given, known, label: str) -> list[str]:
     """``given`` as a list of names, each one of ``known``."""
-    if isinstance(given, str) or not all(isinstance(name, str) for name in given):
+    if isinstance(given, str) or not hasattr(given, "__iter__"):
+        raise InputError(f"{label} must be a list of names, got {given!r}")
+    given = list(given)  # once: a generator is used up by a look
+    if not all(isinstance(name, str) for name in given):
         raise InputError(f"{label} must be a list of names, got {given!r}")
     unknown = [name for name in given if name not in known]
     if unknown:
         raise InputError(f"unknown {label} {unknown}; the protocol knows {list(known)}")
-    return list(given)
+    return given
 
 
 def robustness(robots: Sequence[str] = ROBOTS, methods: Sequence[str] | None = None, quick: bool = False,

@@ -254,8 +254,10 @@ def gain_sweep(
     names = [x] if y is None else [x, y]
     for axis, name in zip("xy", names):
         if name not in defaults:
-            raise InputError(f"{axis}={name!r}{' (the default)' if name == _DEFAULT_AXES[axis] else ''} is not a "
-                             f"gain of the {method} recipe (it has {sorted(defaults)})")
+            default = f" ({axis} defaults to {name!r}, a gain of the collocated recipe)" if (
+                name == _DEFAULT_AXES[axis]) else ""
+            raise InputError(f"{axis}={name!r} is not a gain of the {method} recipe (it has {sorted(defaults)})"
+                             f"{default}")
     if x == y:
         raise InputError(f"the two axes must differ, got {x!r} twice")
     resolution = positive_integer(resolution, "resolution")

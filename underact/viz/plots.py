@@ -71,8 +71,8 @@ def plot_time_history(trajectory: Trajectory, system=None, title: str | None = N
         label = f"{name} ({'passive' if name in passive else 'active'})" if system else name
         axes[0].plot(t, trajectory.q[:, i], style, color=color[name], label=label)
         axes[1].plot(t, trajectory.v[:, i], style, color=color[name], label=label)
-    for i, name in enumerate(trajectory.active_joints):
-        axes[2].plot(t, trajectory.tau[:, i], color=color.get(name), label=name)
+    for i, name in enumerate(trajectory.active_joints):  # unnamed torques (tau0, ...): colours of their own
+        axes[2].plot(t, trajectory.tau[:, i], color=color.get(name, f"C{len(color) + i}"), label=name)
     joints = system.joints if system is not None else ()
     position, effort = units(joints, "rad", "m"), system.effort_unit() if system is not None else "N m"
     axes[0].set_ylabel(f"{'angle' if position == 'rad' else 'position'} [{position}]")
