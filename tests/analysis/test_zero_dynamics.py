@@ -266,8 +266,8 @@ def test_references_the_zero_dynamics_cannot_use(acrobot):
     energy = ua.EnergyShapingReference(acrobot, alpha=1.0, goal=acrobot.upright_configuration())
     with pytest.raises(InputError, match="t, q1 and q1dot"):
         CollocatedZeroDynamics(acrobot, energy)  # reads the elbow's state, which is q2d itself
-    with pytest.raises(InputError, match="feedback function"):
-        NonCollocatedZeroDynamics(acrobot, ua.ArctanReference(acrobot, alpha=1.0))
+    with pytest.raises(InputError, match="is made for the active joints, but this law takes one for the passive"):
+        NonCollocatedZeroDynamics(acrobot, ua.ArctanReference(acrobot, alpha=1.0))  # (53) is a law for q2
 
 
 def test_state_of_the_wrong_size(upright_zd):

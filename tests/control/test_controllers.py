@@ -57,6 +57,32 @@ def test_tracking_needs_reference_derivatives(acrobot):
         ua.CollocatedPFL(acrobot, ua.ArctanReference(acrobot, alpha=1.0), outer_loop="tracking")
 
 
+def hand_made_plan(system: ua.System) -> ua.SwingUpPlan:
+    """Three samples at rest, for the checks of what a plan is given to."""
+    t, rest = np.array([0.0, 0.01, 0.02]), np.zeros((3, system.n))
+    return ua.SwingUpPlan(t, rest, rest, np.zeros((3, system.n_active)), system.joint_names, system.active_joints,
+                          step=0.01, node_step=0.01, success=True, status="Solve_Succeeded", cost=0.0)
+
+
+def test_a_reference_is_given_only_to_a_law_for_its_joints(acrobot):
+    """Eq. (53) is a law for q2 (collocated); a plan's active part is not a target for q1."""
+    plan = ua.PlanReference(acrobot, hand_made_plan(acrobot), output="active")
+    for law, reference, made_for in [(ua.NonCollocatedPFL, plan, "active"),
+                                     (ua.NonCollocatedPFL, ua.ArctanReference(acrobot, alpha=1.0), "active"),
+                                     (ua.CollocatedPFL, ua.PlanReference(acrobot, plan.plan, output="passive"),
+                                      "passive")]:
+        with pytest.raises(ua.InputError, match=f"is made for the {made_for} joints, but this law takes one for"):
+            law(acrobot, reference)
+    ua.CollocatedPFL(acrobot, plan)  # its own joints: accepted
+
+
+def test_a_plan_of_another_partition_is_refused(acrobot):
+    """Its torques drive the elbow; on a shoulder-driven robot they would move another joint."""
+    shoulder_driven = ua.load(URDF / "acrobot.urdf", gravity=9.8, active=["shoulder"])
+    with pytest.raises(ua.InputError, match=r"the plan drives active joints \['elbow'\], .* active \['shoulder'\]"):
+        ua.PlanReference(shoulder_driven, hand_made_plan(acrobot))
+
+
 def test_reference_of_wrong_size_is_refused(acrobot):
     with pytest.raises(ua.InputError, match="2 outputs.*active joints number 1"):
         ua.CollocatedPFL(acrobot, ua.ConstantReference([0.0, 0.0]))

@@ -38,6 +38,9 @@ def check_reference(reference: Reference | None, system: System, size: int, defa
     model = getattr(reference, "system", None)
     if isinstance(model, System):
         check_same_joints(model, system, f"reference {type(reference).__name__}")
+    if reference.output not in (None, what):  # eq. (53) is a law for q2, not a target for q1
+        raise InputError(f"reference {reference!r} is made for the {reference.output} joints, but this law "
+                         f"takes one for the {what} joints")
     if reference.size != size:
         raise InputError(
             f"reference {reference!r} has {reference.size} outputs, but the {what} "

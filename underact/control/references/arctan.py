@@ -52,6 +52,8 @@ class ArctanReference(Reference):
         ``driver`` not a finite (m, l) array.
     """
 
+    output = "active"
+
     has_derivatives = False
 
     def __init__(self, system: System, alpha, gain: float = 1.0, driver=None) -> None:

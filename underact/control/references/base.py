@@ -28,6 +28,10 @@ class Reference(ABC):
 
     #: Length of the output the reference is for.
     size: int
+    #: The joints it is made for, ``"active"`` (collocated PFL, eq. 11) or
+    #: ``"passive"`` (non-collocated PFL, eq. 35); None for any (a set point,
+    #: a function of time).
+    output: str | None = None
     #: Whether velocity and acceleration are the true derivatives (needed by
     #: the tracking outer loops (15) and (38)).
     has_derivatives: bool = True

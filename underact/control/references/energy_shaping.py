@@ -76,6 +76,8 @@ class EnergyShapingReference(Reference):
     derivatives: use it with the realizable outer loop (55).
     """
 
+    output = "active"
+
     has_derivatives = False
 
     def __init__(

@@ -71,6 +71,8 @@ class HomoclinicReference(Reference):
     the non-collocated method when the passive joint is not at the base.
     """
 
+    output = "passive"
+
     has_derivatives = False
 
     def __init__(self, system: System, alpha: float, goal: np.ndarray, gain: float = 3.0,

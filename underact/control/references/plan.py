@@ -46,10 +46,13 @@ class PlanReference(Reference):
         if plan.joint_names != system.joint_names:
             raise InputError(f"the plan is for joints {list(plan.joint_names)}, {system.source} has "
                              f"{list(system.joint_names)}")
+        if plan.active_joints != system.active_joints:  # its torques would move other joints
+            raise InputError(f"the plan drives active joints {list(plan.active_joints)}, {system.source} has "
+                             f"active {list(system.active_joints)}")
         if output not in ("active", "passive"):
             raise InputError(f"output must be 'active' or 'passive', got {output!r}")
         index = system.active_index if output == "active" else system.passive_index
-        self.plan, self.output = plan, output
+        self.system, self.plan, self.output = system, plan, output
         accelerations = np.array([system.forward_dynamics(q, v, tau) for q, v, tau in zip(plan.q, plan.v, plan.tau)])
         accelerations[-1] = 0.0  # the goal, at rest
         self._samples = (plan.q[:, index], plan.v[:, index], accelerations[:, index])
