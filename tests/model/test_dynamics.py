@@ -79,6 +79,21 @@ def test_identity_36(acrobot, rng):
         np.testing.assert_allclose(d.M @ column, np.vstack([np.zeros((1, 1)), d.M21tilde]), atol=1e-12)
 
 
+def test_m12_has_no_right_inverse_where_it_loses_rank_or_l_exceeds_m():
+    """Eq. (31) needs rank l: a weak Acrobot (I2 = 0.2) where m12 = 0, and a
+    chain with two passive joints and one active, are refused, not garbage."""
+    weak = ua.models.acrobot(I2=0.2)
+    # m12 = m2 lc2^2 + m2 l1 lc2 cos q2 + I2 = 0.25 + 0.5 cos q2 + 0.2 (Table 1): zero at cos q2 = -0.9
+    d = weak.dynamics([0.3, np.arccos(-0.9)], [0.0, 0.0])
+    assert abs(d.M12[0, 0]) < 1e-12
+    for term in ("M12_pinv", "M21tilde", "h2tilde", "phi2tilde"):
+        with pytest.raises(ua.CouplingError, match="M12 loses rank at this configuration"):
+            getattr(d, term)
+    chain = ua.models.planar_chain([1.0] * 3, [0.5] * 3, passive=[0, 1])
+    with pytest.raises(ua.CouplingError, match="M12 is 2 x 1: with more passive joints than active ones"):
+        chain.dynamics([0.1, 0.2, 0.3], [0.0] * 3).M12_pinv
+
+
 def central_difference_jacobian(f, x, eps=1e-6):
     columns = []
     for i in range(len(x)):

@@ -172,7 +172,8 @@ def inertial_coupling(
     tolerance = rtol * scale
     holds = bool(best_value > tolerance)
     reason = "" if holds else (
-        f"M12 loses rank: sigma_min = {best_value:.3g} <= {tolerance:.3g}"
+        f"M12 loses rank or comes within the tolerance of it: sigma_min = {best_value:.3g} <= rtol x scale "
+        f"= {tolerance:.3g}"
     )
     return CouplingReport(holds, float(best_value), np.array(best_q), float(tolerance),
                           len(points) + len(order), names, reason)

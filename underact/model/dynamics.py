@@ -6,6 +6,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..exceptions import CouplingError
+
+#: Smallest singular value of M12, relative to the inertia's size, below which
+#: it has numerically lost rank (round-off, not weak coupling: that is
+#: :func:`~underact.model.coupling.inertial_coupling`'s to judge).
+_RANK_RTOL = 1e-12
+
 __all__ = ["PartitionedDynamics", "Blocks", "selector"]
 
 
@@ -150,9 +157,26 @@ class PartitionedDynamics:
 
     @property
     def M12_pinv(self) -> np.ndarray:
-        """M12^+ = M12^T (M12 M12^T)^-1, eq. (31)."""
+        """M12^+ = M12^T (M12 M12^T)^-1, eq. (31): a right inverse, which
+        exists only where M12 (l x m) has rank l (strong inertial coupling:
+        l <= m, Definition 1).
+
+        Raises
+        ------
+        CouplingError
+            l > m, or M12 M12^T numerically singular at this configuration.
+        """
         M12 = self.M12
-        return M12.T @ np.linalg.inv(M12 @ M12.T)
+        l, m = M12.shape
+        if l > m:
+            raise CouplingError(f"M12 is {l} x {m}: with more passive joints than active ones it has no right "
+                                "inverse, eq. (31) (strong inertial coupling needs l <= m)")
+        gram = M12 @ M12.T
+        singular = np.linalg.svd(M12, compute_uv=False)
+        if singular[-1] <= _RANK_RTOL * max(singular[0], np.abs(self.M11).max()):
+            raise CouplingError(f"M12 loses rank at this configuration (smallest singular value "
+                                f"{singular[-1]:.3g}): no right inverse, eq. (31)")
+        return M12.T @ np.linalg.inv(gram)
 
     @property
     def M21tilde(self) -> np.ndarray:

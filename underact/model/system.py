@@ -55,7 +55,9 @@ def load(
         The URDF file.
     passive, active
         Override the file's annotation: the passive (or active) joint names.
-        All other movable joints get the other role.
+        All other movable joints get the other role. The order given does
+        not matter: ``active_joints`` (and so the torque vector) follow the
+        model's joint order, as ``passive_joints`` do.
     package_dirs
         Folders in which ``package://`` mesh paths are resolved (only the
         visual model needs them); example-robot-data's folder is always
