@@ -91,7 +91,7 @@ def test_m12_has_no_right_inverse_where_it_loses_rank_or_l_exceeds_m():
             getattr(d, term)
     chain = ua.models.planar_chain([1.0] * 3, [0.5] * 3, passive=[0, 1])
     with pytest.raises(ua.CouplingError, match="M12 is 2 x 1: with more passive joints than active ones"):
-        chain.dynamics([0.1, 0.2, 0.3], [0.0] * 3).M12_pinv
+        _ = chain.dynamics([0.1, 0.2, 0.3], [0.0] * 3).M12_pinv
 
 
 def central_difference_jacobian(f, x, eps=1e-6):
