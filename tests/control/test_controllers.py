@@ -83,6 +83,25 @@ def test_a_plan_of_another_partition_is_refused(acrobot):
         ua.PlanReference(shoulder_driven, hand_made_plan(acrobot))
 
 
+@pytest.mark.parametrize("make, name, value", [
+    (lambda s: ua.LQR(s), "K", np.zeros((1, 4))),
+    (lambda s: ua.CollocatedPFL(s), "kp", [100.0]),
+    (lambda s: ua.NonCollocatedPFL(s), "posture", None),
+])
+def test_a_controllers_design_is_fixed_once_built(acrobot, make, name, value):
+    """Its law and compiled program hold it: a change would reach one loop only
+    (an LQR's K halved gave 14 N m compiled and 28 N m from Python)."""
+    controller = make(acrobot)
+    with pytest.raises(ua.InputError, match=f"{type(controller).__name__}.{name} is fixed once the controller"):
+        setattr(controller, name, value)
+    held = getattr(controller, name)
+    if isinstance(held, np.ndarray):
+        with pytest.raises(ValueError, match="read-only"):
+            held *= 0.5
+    controller.reset()  # its state is not design: it still changes
+    controller.saturation_count = 3
+
+
 def test_reference_of_wrong_size_is_refused(acrobot):
     with pytest.raises(ua.InputError, match="2 outputs.*active joints number 1"):
         ua.CollocatedPFL(acrobot, ua.ConstantReference([0.0, 0.0]))

@@ -400,8 +400,10 @@ def test_a_compiled_controller_resets_and_is_a_snapshot():
     assert compiled.saturation_count == 0 and compiled.mode == "swing-up"
     np.testing.assert_array_equal(compiled.peak_demand, 0.0)
     np.testing.assert_array_equal([compiled(t, q, v) for t, q, v in states], first)
-    controller.swing_up.kp[:] = 0.0  # a change after building is not seen
-    controller.balance.K = np.zeros_like(controller.balance.K)
+    with pytest.raises(ValueError, match="read-only"):  # the design is fixed: no loop can miss a change
+        controller.swing_up.kp[:] = 0.0
+    with pytest.raises(InputError, match="LQR.K is fixed once the controller is built"):
+        controller.balance.K = np.zeros_like(controller.balance.K)
     compiled.reset()
     t, q, v = states[0]
     strided = np.repeat(q, 2)[::2], np.repeat(v, 2)[::2]  # views that are not contiguous take the dispatcher

@@ -67,6 +67,20 @@ class Controller(ABC):
 
     #: Label of what the controller is doing, recorded by the simulator.
     mode: str = "control"
+    #: The design (gains, goal, reference) its law and compiled program are
+    #: built from: fixed once set, and its arrays read-only, since a later
+    #: change would reach one of the two loops and not the other.
+    _fixed: tuple[str, ...] = ()
+
+    def __setattr__(self, name: str, value) -> None:
+        if name in self._fixed:
+            if name in self.__dict__:
+                raise InputError(f"{type(self).__name__}.{name} is fixed once the controller is built (its law "
+                                 f"holds it): build a new {type(self).__name__} with the {name} you want")
+            if isinstance(value, np.ndarray):
+                value = value.view()
+                value.flags.writeable = False
+        super().__setattr__(name, value)
 
     def __init__(self, system: System, torque_limit=None) -> None:
         self.system = check_system(system)

@@ -52,6 +52,7 @@ class CollocatedPFL(ModelBasedController):
     """
 
     mode = "swing-up"
+    _fixed = ("reference", "outer_loop", "kp", "kd")
 
     def __init__(self, system: System, reference: Reference | None = None, kp=50.0, kd=10.0,
                  outer_loop: str = "auto", torque_limit=None) -> None:

@@ -73,6 +73,7 @@ class LQR(Controller):
     """
 
     mode = "balance"
+    _fixed = ("goal", "tau_eq", "Q", "R", "dt", "A", "B", "S", "K")
 
     def __init__(self, system: System, goal=None, Q=None, R=None, torque_limit=None, dt: float | None = None) -> None:
         super().__init__(system, torque_limit)

@@ -107,6 +107,7 @@ class NonCollocatedPFL(ModelBasedController):
     """
 
     mode = "swing-up"
+    _fixed = ("reference", "outer_loop", "kp", "kd", "posture")
 
     def __init__(self, system: System, reference: Reference | None = None, kp=50.0, kd=10.0,
                  outer_loop: str = "auto", posture=None, posture_kp=10.0, posture_kd=5.0,
