@@ -102,6 +102,20 @@ def test_a_controllers_design_is_fixed_once_built(acrobot, make, name, value):
     controller.saturation_count = 3
 
 
+def test_a_controllers_repr_gives_its_design(acrobot, gymnast):
+    assert repr(ua.LQR(acrobot, dt=0.01)).startswith(f"LQR(goal={[round(np.pi / 2, 6), 0.0]}, dt=0.01")
+    law = ua.NonCollocatedPFL(gymnast, posture=[0.1, -0.2], singular_tol=0.05)
+    assert "posture=[0.1, -0.2], singular_tol=0.05, on_singular='damp'" in repr(law)
+
+
+@pytest.mark.parametrize("function, size, message", [(lambda t: (t, 0, 0), 0, "size must be a positive integer"),
+                                                     (lambda t: (t, 0, 0), 1.5, "size must be a positive integer"),
+                                                     ("sin", 1, "function must be a callable of time")])
+def test_a_time_reference_of_no_outputs_or_no_function_is_refused(function, size, message):
+    with pytest.raises(ua.InputError, match=message):
+        ua.TimeReference(function, size)
+
+
 def test_reference_of_wrong_size_is_refused(acrobot):
     with pytest.raises(ua.InputError, match="2 outputs.*active joints number 1"):
         ua.CollocatedPFL(acrobot, ua.ConstantReference([0.0, 0.0]))

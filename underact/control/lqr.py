@@ -191,7 +191,8 @@ class LQR(Controller):
                           angle_flags(self.system, np.arange(self.system.n)), self._limit(), self._state_rows(rows))
 
     def __repr__(self) -> str:
-        return f"LQR(goal={np.round(self.goal, 6).tolist()}{self._limit_repr()})"
+        step = "" if self.dt is None else f", dt={self.dt:g}"
+        return f"LQR(goal={np.round(self.goal, 6).tolist()}{step}{self._limit_repr()})"
 
 
 def _matrix(value, label: str) -> np.ndarray:

@@ -205,8 +205,10 @@ class NonCollocatedPFL(ModelBasedController):
         self.reference.reset()
 
     def __repr__(self) -> str:
+        posture = "" if self.posture is None else f", posture={np.round(self.posture, 6).tolist()}"
         return (f"NonCollocatedPFL({self.reference!r}, kp={self.kp.tolist()}, kd={self.kd.tolist()}, "
-                f"outer_loop={self.outer_loop!r}{self._limit_repr()})")
+                f"outer_loop={self.outer_loop!r}{posture}, singular_tol={self.singular_tol:g}, "
+                f"on_singular={self.on_singular!r}{self._limit_repr()})")
 
 
 def warn_near_singular(t: float, q: np.ndarray, stacklevel: int) -> None:

@@ -110,34 +110,42 @@ class PartitionedDynamics:
 
     @property
     def M11(self) -> np.ndarray:
+        """M11 (l, l): the passive joints' inertia, eq. (3)."""
         return self.M[self.blocks.M11].copy()
 
     @property
     def M12(self) -> np.ndarray:
+        """M12 (l, m): the passive rows, active columns of M, eq. (3)."""
         return self.M[self.blocks.M12].copy()
 
     @property
     def M21(self) -> np.ndarray:
+        """M21 (m, l) = M12^T, eq. (3)."""
         return self.M[self.blocks.M21].copy()
 
     @property
     def M22(self) -> np.ndarray:
+        """M22 (m, m): the active joints' inertia, eq. (3)."""
         return self.M[self.blocks.M22].copy()
 
     @property
     def h1(self) -> np.ndarray:
+        """h1 (l,): Coriolis, centrifugal and damping terms of the passive joints, eq. (1)."""
         return self.h[self.blocks.q1].copy()
 
     @property
     def h2(self) -> np.ndarray:
+        """h2 (m,): Coriolis, centrifugal and damping terms of the active joints, eq. (2)."""
         return self.h[self.blocks.q2].copy()
 
     @property
     def phi1(self) -> np.ndarray:
+        """phi1 (l,): gravity on the passive joints, eq. (1)."""
         return self.phi[self.blocks.q1].copy()
 
     @property
     def phi2(self) -> np.ndarray:
+        """phi2 (m,): gravity on the active joints, eq. (2)."""
         return self.phi[self.blocks.q2].copy()
 
     @property

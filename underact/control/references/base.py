@@ -16,7 +16,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..._checks import finite_vector
+from ..._checks import finite_vector, positive_integer
 from ..._kernels.programs import ConstantRef
 from ...exceptions import InputError
 
@@ -191,8 +191,10 @@ class TimeReference(Reference):
     """
 
     def __init__(self, function: Callable[[float], tuple], size: int) -> None:
+        if not callable(function):
+            raise InputError(f"function must be a callable of time, got {function!r}")
         self.function = function
-        self.size = size
+        self.size = positive_integer(size, "size")
 
     def __call__(self, t, q, v):
         output = self.function(t)
