@@ -13,8 +13,8 @@ from .._kernels.saturation import saturate_in_place
 from ..exceptions import InputError, SimulationError
 from ..model.system import System, check_system
 
-__all__ = ["Controller", "ModelBasedController", "SwitchingController", "as_gain", "as_torque_limit", "angle_flags",
-           "stacked", "checked_states"]
+__all__ = ["Controller", "FixedDesign", "ModelBasedController", "SwitchingController", "as_gain", "as_torque_limit",
+           "angle_flags", "stacked", "checked_states"]
 
 FLOAT = np.dtype(float)
 
@@ -31,6 +31,27 @@ def _finite_torque(tau) -> bool:
         except (TypeError, ValueError):
             return True
         return bool(np.isfinite(values).all())
+
+
+class FixedDesign:
+    """A controller whose design (gains, goal, reference: the names in
+    ``_fixed``) its law and compiled program are built from: each is fixed
+    once set, its arrays read-only, since a later change would reach one of
+    the two loops and not the other. A mixin of the classes that have one,
+    so the laws whose calls set their state (a Supervisor's mode) pay
+    nothing for it."""
+
+    _fixed: tuple[str, ...] = ()
+
+    def __setattr__(self, name: str, value) -> None:
+        if name in self._fixed:
+            if name in self.__dict__:
+                raise InputError(f"{type(self).__name__}.{name} is fixed once the controller is built (its law "
+                                 f"holds it): build a new {type(self).__name__} with the {name} you want")
+            if isinstance(value, np.ndarray):
+                value = value.view()
+                value.flags.writeable = False
+        super().__setattr__(name, value)
 
 
 class Controller(ABC):
@@ -67,20 +88,6 @@ class Controller(ABC):
 
     #: Label of what the controller is doing, recorded by the simulator.
     mode: str = "control"
-    #: The design (gains, goal, reference) its law and compiled program are
-    #: built from: fixed once set, and its arrays read-only, since a later
-    #: change would reach one of the two loops and not the other.
-    _fixed: tuple[str, ...] = ()
-
-    def __setattr__(self, name: str, value) -> None:
-        if name in self._fixed:
-            if name in self.__dict__:
-                raise InputError(f"{type(self).__name__}.{name} is fixed once the controller is built (its law "
-                                 f"holds it): build a new {type(self).__name__} with the {name} you want")
-            if isinstance(value, np.ndarray):
-                value = value.view()
-                value.flags.writeable = False
-        super().__setattr__(name, value)
 
     def __init__(self, system: System, torque_limit=None) -> None:
         self.system = check_system(system)

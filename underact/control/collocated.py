@@ -7,14 +7,14 @@ import numpy as np
 from .._kernels.collocated import CollocatedLaw
 from .._kernels.programs import CollocatedProgram
 from ..model.system import System
-from .base import ModelBasedController, stacked
+from .base import FixedDesign, ModelBasedController, stacked
 from .outer_loop import OuterLoop, check_reference
 from .references import Reference
 
 __all__ = ["CollocatedPFL"]
 
 
-class CollocatedPFL(ModelBasedController):
+class CollocatedPFL(FixedDesign, ModelBasedController):
     """Linearize the active joints: ``tau = M22bar v2 + h2bar + phi2bar``, eq. (11).
 
     The active accelerations then equal ``v2`` (eq. 13), chosen by the outer

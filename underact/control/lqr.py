@@ -11,12 +11,12 @@ from .._kernels.programs import LQRProgram
 from ..exceptions import InputError
 from ..model.scales import natural_frequency, torque_scale
 from ..model.system import System
-from .base import Controller, angle_flags, checked_states
+from .base import Controller, FixedDesign, angle_flags, checked_states
 
 __all__ = ["LQR"]
 
 
-class LQR(Controller):
+class LQR(FixedDesign, Controller):
     """``tau = tau_eq - K (x - x_eq)``, the LQR of the linearization at an equilibrium.
 
     Continuous time (default): S solves the algebraic Riccati equation of

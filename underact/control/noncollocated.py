@@ -12,14 +12,14 @@ from .._kernels.programs import NonCollocatedProgram
 from ..exceptions import CouplingError, InputError, UnderactWarning
 from ..model.coupling import require_coupling
 from ..model.system import System
-from .base import ModelBasedController, angle_flags, as_gain, stacked
+from .base import FixedDesign, ModelBasedController, angle_flags, as_gain, stacked
 from .outer_loop import OuterLoop, check_reference
 from .references import Reference
 
 __all__ = ["NonCollocatedPFL"]
 
 
-class NonCollocatedPFL(ModelBasedController):
+class NonCollocatedPFL(FixedDesign, ModelBasedController):
     """Linearize the passive joints through the pseudo-inverse of M12.
 
     With strong inertial coupling (30), ``v2 = -M12^+ (M11 v1 + h1 + phi1)``
