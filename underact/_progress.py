@@ -17,6 +17,9 @@ class _NoBar:
     def set_postfix_str(self, text: str) -> None:
         pass
 
+    def set_description(self, text: str, refresh: bool = True) -> None:
+        pass
+
     def __enter__(self):
         return self
 

@@ -6,7 +6,10 @@ the Python loop still runs."""
 from __future__ import annotations
 
 import importlib
+import signal
+import subprocess
 import sys
+import threading
 import warnings
 
 import numpy as np
@@ -184,6 +187,118 @@ def test_batched_runs_equal_single_runs_and_the_python_batch():
         np.testing.assert_array_equal(batch.q[:, i], single.q[::7][:len(batch.t) - 1].tolist() + [single.q[-1]])
         np.testing.assert_array_equal(batch.tau[:, i, 0], np.r_[single.tau[::7, 0][:len(batch.t) - 1],
                                                                single.tau[-1, 0]])
+
+
+BATCH = importlib.import_module("underact.simulation.batch")  # the module, not the function
+PROGRAMS = importlib.import_module("underact._kernels.programs")
+
+
+def record_blocks(monkeypatch) -> list[tuple[int, int]]:
+    """The (start, stop) runs of each compiled call of a batch, as the calls begin."""
+    blocks, run_rows = [], PROGRAMS._run_rows
+    monkeypatch.setattr(PROGRAMS, "_run_rows", lambda *args: blocks.append(args[4:6]) or run_rows(*args))
+    return blocks
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_a_batch_in_calls_of_a_few_runs_equals_one_call(monkeypatch, capsys, threads):
+    """A batch is cut into calls of at most STEPS_PER_CALL steps, whole runs
+    each: Ctrl-C can come between them, and the runs are the same."""
+    system = SYSTEMS["acrobot"]
+    controller = recipe("acrobot", "collocated")
+    Q0, V0 = np.tile(start(system)[0], (5, 1)) + np.linspace(0, 0.2, 5)[:, None], np.zeros((5, 2))
+    blocks = record_blocks(monkeypatch)
+    whole = simulate_batch(system, controller, Q0, V0, duration=1.0, record_every=3, threads=threads)
+    # 1,000 steps a run: five fit in one call of 100,000 steps, a call for each thread
+    assert sorted(blocks) == ([(0, 5)] if threads == 1 else [(0, 3), (3, 5)])
+    blocks.clear()
+    monkeypatch.setattr(BATCH, "STEPS_PER_CALL", 2_500)  # two runs of 1,000 steps a call
+    split = simulate_batch(system, controller, Q0, V0, duration=1.0, record_every=3, threads=threads,
+                           progress=True)
+    assert sorted(blocks) == [(0, 2), (2, 4), (4, 5)]
+    assert "5/5" in capsys.readouterr().err  # the bar counts runs
+    simulate_batch(system, controller, Q0, V0, duration=0.1, method="python", progress=True)
+    assert "100/100" in capsys.readouterr().err  # and steps in the Python loop
+    for a, b in ((whole.q, split.q), (whole.v, split.v), (whole.tau, split.tau), (whole.balancing, split.balancing)):
+        np.testing.assert_array_equal(a, b)
+
+
+class StopAtTheFirstBlock:
+    """A progress bar whose first update is a Ctrl-C, as the user's would be."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        pass
+
+    def set_description(self, text, refresh=True) -> None:
+        pass
+
+    def update(self, runs) -> None:
+        raise KeyboardInterrupt
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_ctrl_c_in_a_batch_drops_the_calls_not_yet_begun(monkeypatch, threads):
+    """40 calls of one 10 s run each (about 10 ms): Ctrl-C after the first
+    ends the batch; with two threads, the calls begun by then finish."""
+    system = SYSTEMS["acrobot"]
+    Q0 = np.tile(system.upright_configuration(), (40, 1)) + 0.01
+    blocks = record_blocks(monkeypatch)
+    monkeypatch.setattr(BATCH, "STEPS_PER_CALL", 10_000)
+    monkeypatch.setattr(BATCH, "progress_bar", StopAtTheFirstBlock)
+    with pytest.raises(KeyboardInterrupt):
+        simulate_batch(system, LQR(system), Q0, np.zeros((40, 2)), duration=10.0, record_every=100,
+                       threads=threads, progress=True)
+    assert len(blocks) == 1 if threads == 1 else len(blocks) < 20, blocks
+
+
+SIGINT_IN_A_BATCH = """
+import numpy as np
+import underact as ua
+from underact.simulation import batch
+
+class Bar:  # each finished call of the batch, on stdout
+    def __init__(self, *args, **kwargs): pass
+    def __enter__(self): return self
+    def __exit__(self, *exc): pass
+    def set_description(self, text, refresh=True): pass
+    def update(self, runs): print(runs, flush=True)
+
+batch.progress_bar = Bar
+system = ua.load(ua.models.path("acrobot"))
+Q0 = np.tile(system.upright_configuration(), (2000, 1)) + 0.01
+batch.simulate_batch(system, ua.LQR(system), Q0, np.zeros((2000, 2)), duration=10.0, record_every=1000,
+                     threads=2, progress=True)
+print("finished", flush=True)
+"""
+
+
+def test_a_real_sigint_stops_a_long_batch_within_its_calls():
+    """2,000 runs of 10 s (several seconds of work) in calls of ten runs: a
+    SIGINT after the first call stops the batch with KeyboardInterrupt."""
+    command = subprocess.Popen([sys.executable, "-c", SIGINT_IN_A_BATCH], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True,
+                               # a runner started with SIGINT ignored (nohup, "pytest &") passes that on
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = threading.Timer(600, command.kill)  # should it never get there (a first compile takes a minute)
+    deadline.daemon = True
+    deadline.start()
+    try:
+        first = command.stdout.readline()
+        command.send_signal(signal.SIGINT)
+        rest, stderr = command.communicate(timeout=300)
+    finally:
+        deadline.cancel()
+        command.kill()
+        command.wait()
+    assert first == "10\n", stderr
+    assert "KeyboardInterrupt" in stderr.splitlines()[-1], stderr
+    assert "finished" not in rest and len(rest.split()) < 100  # of the 200 calls
 
 
 def test_an_empty_batch_gives_an_empty_result_in_both_loops():

@@ -22,7 +22,7 @@ Mode codes: 0 swing-up, 1 balance.
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from typing import NamedTuple
 
 import numba
@@ -661,27 +661,39 @@ def _run_rows(plant, plant_active, program, own_terms, start, stop, Q, V, dt, st
 
 
 def run_batch(plant, plant_active, program, Q, V, dt, steps, record_every, out_q, out_v, out_tau, out_mode,
-              out_saturated, failures, threads: int) -> None:
+              out_saturated, failures, threads: int, steps_per_call: int, done) -> None:
     """N whole closed loops, the arguments of :func:`run` stacked: ``Q``,
     ``V`` (N, n), updated in place; outputs (T, N, ...) with a sample every
     ``record_every`` steps and at the end; control at every step, no
     substeps. Run ``i`` uses row ``i`` of the program's state; ``failures``
-    (N,) receives each run's failing step (-1: none). The runs are shared
-    out in contiguous blocks to ``threads`` threads, each running its block
-    in one compiled call that releases the GIL (numba's parallel loops
-    cannot take a program, a tuple of arrays). No runs: nothing to do."""
+    (N,) receives each run's failing step (-1: none).
+
+    The runs go to ``threads`` threads in blocks of whole runs, each block
+    one compiled call that releases the GIL (numba's parallel loops cannot
+    take a program, a tuple of arrays): at most ``steps_per_call`` steps a
+    block (at least one run), and a block for each thread at least. Between
+    blocks Python hears Ctrl-C: the blocks under way finish, the rest are
+    dropped, and KeyboardInterrupt goes on. ``done(runs)`` is called after
+    each block (a progress bar's ``update``). No runs: nothing to do."""
     if len(Q) == 0:
         return
-    bounds = np.linspace(0, len(Q), min(threads, len(Q)) + 1).astype(int)
+    runs_per_call = max(1, min(steps_per_call // steps, -(-len(Q) // threads)))
+    starts = range(0, len(Q), runs_per_call)
+    blocks = [(start, min(start + runs_per_call, len(Q))) for start in starts]
     own_terms = plant_is_the_model(plant, program)
 
-    def block(start: int, stop: int) -> None:
+    def block(start: int, stop: int) -> int:
         _run_rows(plant, plant_active, program, own_terms, start, stop, Q, V, dt, steps, record_every, out_q, out_v,
                   out_tau, out_mode, out_saturated, failures)
+        return stop - start
 
-    if len(bounds) == 2:
-        block(0, len(Q))
+    if threads == 1 or len(blocks) == 1:
+        for start, stop in blocks:
+            done(block(start, stop))
         return
-    with ThreadPoolExecutor(len(bounds) - 1) as pool:
-        for done in [pool.submit(block, start, stop) for start, stop in zip(bounds[:-1], bounds[1:])]:
-            done.result()
+    pool = ThreadPoolExecutor(min(threads, len(blocks)))
+    try:
+        for future in as_completed([pool.submit(block, start, stop) for start, stop in blocks]):
+            done(future.result())
+    finally:  # on Ctrl-C (or a block's error), drop the blocks not yet started
+        pool.shutdown(wait=True, cancel_futures=True)

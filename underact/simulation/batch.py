@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._checks import finite_number, positive_integer, thread_count
-from .._kernels.programs import run_batch
+from .._kernels.programs import loop_is_compiled, run_batch
+from .._progress import progress_bar
 from ..control.base import Controller
 from ..control.supervisor import Supervisor
 from ..exceptions import InputError, SimulationError
@@ -21,6 +22,7 @@ from ..model.batch import BatchDynamics, check_batch_states
 from ..model.system import System, check_same_joints, check_system
 from .checks import check_controller, check_steps
 from .compiled import compiled_program
+from .simulate import COMPILING, SIMULATING, STEPS_PER_CALL
 
 __all__ = ["BatchTrajectory", "control_batch", "simulate_batch", "rk4_batch_step"]
 
@@ -121,7 +123,7 @@ class BatchTrajectory:
 
 def simulate_batch(system: System, controller: Controller, Q0, V0, duration: float = 10.0,
                    dt: float = 1e-3, record_every: int = 10, threads: int | None = None,
-                   method: str = "auto") -> BatchTrajectory:
+                   method: str = "auto", progress: bool = False) -> BatchTrajectory:
     """Simulate N closed loops at once (same system and controller, one row of
     ``Q0``/``V0`` each), with the same RK4 and zero-order hold as
     :func:`underact.simulate` (control every ``dt``).
@@ -156,7 +158,14 @@ def simulate_batch(system: System, controller: Controller, Q0, V0, duration: flo
         call, in parallel, when the controller has a program (every
         built-in controller, EnergyPFL and TVLQR included) and the plant is
         a plain System; else the Python loop over the stacked states.
-        ``"compiled"`` (or :class:`InputError`) or ``"python"``.
+        ``"compiled"`` (or :class:`InputError`) or ``"python"``. The
+        compiled loop takes the runs in calls of at most
+        :data:`~underact.simulation.simulate.STEPS_PER_CALL` steps (at
+        least one run each), so Ctrl-C stops it within a few tenths of a
+        second: the calls under way finish, and KeyboardInterrupt goes on.
+    progress
+        Show a progress bar (tqdm) of the runs done (compiled loop) or of
+        the steps (Python loop).
 
     Returns
     -------
@@ -183,18 +192,28 @@ def simulate_batch(system: System, controller: Controller, Q0, V0, duration: flo
     kept = np.array(sorted(set(range(0, steps + 1, record_every)) | {steps}))
     program = compiled_program(controller, system, method, len(Q))
     if program is None:
-        return _python_batch(system, controller, Q, V, dt, steps, kept, threads)
-    return _compiled_batch(system, controller, program, Q, V, dt, steps, record_every, kept, threads)
+        return _python_batch(system, controller, Q, V, dt, steps, kept, threads, progress)
+    return _compiled_batch(system, controller, program, Q, V, dt, steps, record_every, kept, threads, progress)
 
 
-def _compiled_batch(system, controller, program, Q, V, dt, steps, record_every, kept, threads) -> BatchTrajectory:
-    """Every run in one compiled call, in parallel over runs."""
+def _compiled_batch(system, controller, program, Q, V, dt, steps, record_every, kept, threads,
+                    progress) -> BatchTrajectory:
+    """The runs in compiled calls of a few tenths of a second each, in parallel."""
     shape = (len(kept), len(Q))
     out_q, out_v = np.empty(shape + (system.n,)), np.empty(shape + (system.n,))
     out_tau, out_mode = np.empty(shape + (system.n_active,)), np.zeros(shape, dtype=np.int8)
     saturated, failures = np.zeros(shape, dtype=bool), np.full(len(Q), -1, dtype=np.int64)
-    run_batch(system.compiled_body(), system.active_index, program, Q, V, dt, steps, record_every, out_q, out_v,
-              out_tau, out_mode, saturated, failures, threads)
+    plant, active = system.compiled_body(), system.active_index
+    with progress_bar(len(Q), 0, progress, SIMULATING, unit="run") as bar:
+        if not loop_is_compiled(plant, active, program):
+            bar.set_description(COMPILING)  # else a first batch sits at 0 % for a minute
+
+        def done(runs: int) -> None:
+            bar.set_description(SIMULATING, refresh=False)
+            bar.update(runs)
+
+        run_batch(plant, active, program, Q, V, dt, steps, record_every, out_q, out_v, out_tau, out_mode,
+                  saturated, failures, threads, STEPS_PER_CALL, done)
     failed = np.flatnonzero(failures >= 0)
     if failed.size:
         raise SimulationError(f"run {int(failed[0])} became non-finite at t = {failures[failed[0]] * dt:.6g} s")
@@ -203,9 +222,14 @@ def _compiled_batch(system, controller, program, Q, V, dt, steps, record_every, 
     return BatchTrajectory(kept * dt, out_q, out_v, out_tau, balancing)
 
 
-def _python_batch(system, controller, Q, V, dt, steps, kept, threads) -> BatchTrajectory:
+def _python_batch(system, controller, Q, V, dt, steps, kept, threads, progress) -> BatchTrajectory:
     """The stacked states stepped together, the controller's batched law called from Python."""
     dynamics = BatchDynamics(system, threads)
+    with progress_bar(steps, 0, progress, SIMULATING, unit="step") as bar:
+        return _python_steps(controller, dynamics, Q, V, dt, steps, kept, bar)
+
+
+def _python_steps(controller, dynamics, Q, V, dt, steps, kept, bar) -> BatchTrajectory:
     balancing = np.zeros(len(Q), dtype=bool)
     out_q, out_v, out_tau, out_b = [], [], [], []
     for k in range(steps + 1):
@@ -215,6 +239,7 @@ def _python_batch(system, controller, Q, V, dt, steps, kept, threads) -> BatchTr
         if k == steps:
             break
         Q, V = rk4_batch_step(dynamics, Q, V, tau, dt)
+        bar.update()
         bad = ~(np.all(np.isfinite(Q), axis=1) & np.all(np.isfinite(V), axis=1))
         if np.any(bad):
             raise SimulationError(f"run {int(np.flatnonzero(bad)[0])} became non-finite at t = {(k + 1) * dt:.6g} s")

@@ -16,7 +16,8 @@ from .trajectory import Trajectory
 #: The progress bar's label, and its label while numba compiles the loop.
 SIMULATING, COMPILING = "simulate", "compile (first use; cached)"
 #: Most steps of one call into the compiled loop (a few tenths of a second):
-#: Ctrl-C is heard only between calls, and a 10 s run at 1 ms is still one.
+#: Ctrl-C is heard only between calls, and a 10 s run at 1 ms is still one
+#: (a batch's call holds as many runs as fit, at least one).
 STEPS_PER_CALL = 100_000
 
 __all__ = ["simulate"]
