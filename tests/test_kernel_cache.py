@@ -3,6 +3,7 @@ the cached function's own file (underact._kernels._cache)."""
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -74,3 +75,39 @@ def test_an_edit_of_an_inlined_kernel_reaches_its_cached_caller(tmp_path):
     assert source.count("x[i] = s / L[i, i]") == 2
     linalg.write_text(source.replace("x[i] = s / L[i, i]", "x[i] = 2.0 * s / L[i, i]"))  # a solve 4x too large
     assert locked_energy() == pytest.approx(4.0, rel=1e-12)
+
+
+NO_CACHE_FOLDER = """
+import sys, warnings
+from pathlib import Path
+from numba.core import caching
+
+# a read-only install run without a writable home: numba finds no folder of its own
+for locator in (caching.InTreeCacheLocator, caching.UserWideCacheLocator):
+    locator.from_function = classmethod(lambda cls, function, source: None)
+warnings.simplefilter("always")
+with warnings.catch_warnings(record=True) as caught:
+    import numpy as np
+    import numba
+    from underact._kernels.references import locked_velocity_of
+print(*(str(warning.message) for warning in caught), sep="\\n", file=sys.stderr)
+folder = Path(numba.config.CACHE_DIR)
+M = np.array([[2.0, 0.5], [0.5, 1.0]])
+print(locked_velocity_of(M, np.array([1.0, 0.0]), np.array([0]))[1])
+print(folder)
+print(len(list(folder.rglob("*.nbi"))))
+"""
+
+
+def test_without_a_writable_cache_folder_the_kernels_compile_into_a_temporary_one():
+    """numba refuses to decorate a cached function when it has nowhere to
+    write: underact gives it a folder for the process, says so, and removes it."""
+    environment = {key: value for key, value in os.environ.items() if key != "NUMBA_CACHE_DIR"}
+    run = subprocess.run([sys.executable, "-c", NO_CACHE_FOLDER], capture_output=True, text=True, timeout=600,
+                         env=environment)
+    assert run.returncode == 0, run.stderr
+    energy, folder, indexes = run.stdout.split()
+    assert float(energy) == pytest.approx(1.0, rel=1e-12)  # 1/2 p1^2 / M11 with p1 = 2, M11 = 2
+    assert int(indexes) > 0  # the compiled kernel was cached there
+    assert not Path(folder).exists()  # and the folder removed at exit
+    assert "numba cannot write its cache" in run.stderr and "NUMBA_CACHE_DIR" in run.stderr

@@ -17,8 +17,10 @@ wrappers' callers (the controllers, references and simulators) check their
 inputs before calling them.
 """
 
-from ._cache import drop_stale_cache
+from ._cache import drop_stale_cache, ensure_a_cache_folder
 
 # Before any kernel module loads and numba reads its cache: a cached kernel
-# may have inlined a module that has changed since (see _cache).
+# may have inlined a module that has changed since, and numba may have no
+# folder to cache them in (see _cache).
 drop_stale_cache()
+ensure_a_cache_folder()

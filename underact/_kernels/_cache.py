@@ -12,16 +12,29 @@ kernel module's source lies beside numba's cache in this folder's
 install rewrites every file, which numba notices by itself; a cache in
 ``NUMBA_CACHE_DIR``, or in numba's user-wide folder when this folder is not
 writable, is not checked.)
+
+Where numba finds no writable folder at all (neither this one nor its
+user-wide one: a read-only install run by a user without a writable home),
+it refuses to decorate a cached function, and ``import underact`` would
+fail. :func:`ensure_a_cache_folder` then gives it a temporary folder for
+the process, with a warning: every run compiles again.
 """
 
 from __future__ import annotations
 
+import atexit
 import hashlib
+import shutil
+import tempfile
+import warnings
 from pathlib import Path
 
-from .._files import atomic_write
+import numba
 
-__all__ = ["KERNELS", "STAMP", "sources_digest", "drop_stale_cache"]
+from .._files import atomic_write
+from ..exceptions import UnderactWarning
+
+__all__ = ["KERNELS", "STAMP", "sources_digest", "drop_stale_cache", "ensure_a_cache_folder"]
 
 #: The folder of the kernel modules.
 KERNELS = Path(__file__).parent
@@ -86,3 +99,36 @@ def drop_stale_cache(folder: Path = KERNELS) -> bool:
     except OSError:
         return False
     return True
+
+
+def ensure_a_cache_folder(folder: Path = KERNELS) -> Path | None:
+    """Give numba a temporary cache folder for this process when it has no
+    writable one for the kernels in ``folder`` (see the module's notes),
+    with an :class:`~underact.exceptions.UnderactWarning`.
+
+    Parameters
+    ----------
+    folder
+        A folder of kernel modules.
+
+    Returns
+    -------
+    pathlib.Path or None
+        The temporary folder (removed at exit), or None when numba has a
+        folder of its own, or ``NUMBA_CACHE_DIR`` names one.
+    """
+    from numba.core.caching import InTreeCacheLocator, UserWideCacheLocator
+
+    if numba.config.CACHE_DIR:
+        return None
+    source = str(folder / "_cache.py")  # numba's own test: can it write a cache for a function of this file?
+    if any(locator.from_function(ensure_a_cache_folder, source) is not None
+           for locator in (InTreeCacheLocator, UserWideCacheLocator)):
+        return None
+    temporary = Path(tempfile.mkdtemp(prefix="underact-numba-"))
+    atexit.register(shutil.rmtree, temporary, ignore_errors=True)
+    numba.config.CACHE_DIR = str(temporary)
+    warnings.warn(f"numba cannot write its cache of the compiled kernels beside them ({folder / '__pycache__'}) "
+                  f"or in its user-wide folder: each run compiles them again (a minute or more); set "
+                  f"NUMBA_CACHE_DIR to a writable folder to keep them", UnderactWarning, stacklevel=2)
+    return temporary
