@@ -487,6 +487,19 @@ def test_play_paces_frames_at_trajectory_time_over_speed(acrobot, monkeypatch):
     np.testing.assert_allclose(clock.deadlines, np.arange(11) / 10 / 4.0, atol=1e-12)
 
 
+def listening_addresses(port: int) -> set[str]:
+    """The local addresses of the sockets listening on TCP ``port`` (IPv4 as
+    dotted quads, IPv6 as 32 hex digits), from the kernel's tables."""
+    addresses = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for row in Path(table).read_text().splitlines()[1:] if Path(table).exists() else []:
+            local, state = row.split()[1], row.split()[3]
+            address, at = local.split(":")
+            if state == "0A" and int(at, 16) == port:  # 0A: LISTEN
+                addresses.add(".".join(str(b) for b in bytes.fromhex(address)[::-1]) if len(address) == 8 else address)
+    return addresses
+
+
 def test_play_without_a_viewer_starts_one_and_reuses_it(acrobot, monkeypatch, capsys):
     monkeypatch.setattr(playback, "_shared", None)
     monkeypatch.setattr(meshcat.Visualizer, "wait", lambda self: "no browser in a test")
@@ -496,6 +509,9 @@ def test_play_without_a_viewer_starts_one_and_reuses_it(acrobot, monkeypatch, ca
     try:
         assert play(acrobot, run, speed=10.0) is first
         assert "http://127.0.0.1:" in capsys.readouterr().out  # meshcat prints where to point the browser
+        web_port = int(first.window.web_url.split(":")[2].split("/")[0])
+        if Path("/proc/net/tcp").exists():  # Linux: what listens on the page's port, and where
+            assert listening_addresses(web_port) == {"127.0.0.1"}
     finally:
         server.kill()
         server.wait(timeout=10)

@@ -27,8 +27,11 @@ Scene layout under ``/meshcat/underact``:
 
 from __future__ import annotations
 
+import atexit
 import html
 import json
+import subprocess
+import sys
 import time
 import warnings
 from base64 import b64encode
@@ -41,6 +44,7 @@ import numpy as np
 import pinocchio as pin
 import umsgpack
 from meshcat.animation import Animation
+from meshcat.visualizer import ViewerWindow
 
 from .._checks import check_vector, positive_number
 from .._files import PAGE_SUFFIXES, atomic_write, output_path
@@ -104,9 +108,12 @@ def play(
         The run to show; ``q`` must have one column per coordinate of ``system``.
     viewer
         An open viewer to draw into (its ``underact`` subtree is replaced).
-        Without one, a viewer is started on loopback (meshcat prints its
-        URL; on a remote machine, forward its port) and reused by later
-        calls; playback then waits until a browser has the page open.
+        Without one, a viewer is started whose server listens on loopback
+        only, its web port too (meshcat's own listens on every interface;
+        :mod:`underact.viz._meshcat_server`). It prints its URL (on a
+        remote machine, forward its port), is reused by later calls, and
+        stops when Python exits; playback then waits until a browser has
+        the page open.
     speed
         Playback rate: 2 plays twice as fast as real time.
     loop
@@ -612,8 +619,31 @@ def _shared_viewer() -> meshcat.Visualizer:
     (meshcat prints its URL), reused while its server runs."""
     global _shared
     if _shared is None or _shared.window.server_proc.poll() is not None:
-        _shared = meshcat.Visualizer()
+        _shared = _loopback_viewer()
     return _shared
+
+
+def _loopback_viewer() -> meshcat.Visualizer:
+    """A viewer on a server of its own whose web port, too, listens on
+    loopback only (:mod:`underact.viz._meshcat_server`); the server stops
+    when Python exits."""
+    server = subprocess.Popen([sys.executable, "-u", "-m", "underact.viz._meshcat_server"], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, start_new_session=True)  # Ctrl-C reaches Python only
+    atexit.register(_stop, server)
+    for line in iter(server.stdout.readline, b""):  # until it says where it listens, or stops
+        if line.startswith(b"zmq_url="):
+            zmq_url = line.decode().strip().removeprefix("zmq_url=")
+            break
+    else:
+        raise RuntimeError(f"meshcat's server stopped as it started: {server.stderr.read().decode(errors='replace')}")
+    window = ViewerWindow(zmq_url=zmq_url, start_server=False, server_args=[])  # prints the page's URL
+    window.server_proc = server
+    return meshcat.Visualizer(window=window)
+
+
+def _stop(server: subprocess.Popen) -> None:
+    server.kill()
+    server.wait()
 
 
 def _resample(system: System, trajectory: Trajectory, fps: float,
