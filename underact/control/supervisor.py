@@ -40,7 +40,10 @@ class Supervisor(SwitchingController):
     decays as ``delta exp(-(t - t_s) / decay)``, so the applied torque is
     continuous and changes per control step by at most ``|delta| dt /
     decay`` beyond the new law's own change (the sum saturated to the new
-    law's limit). Both directions are carried.
+    law's limit). Both directions are carried. The new law saturates its
+    own demand before the offset is added, and counts that as saturation:
+    a run's ``saturated`` flag can be set just after a switch while the
+    applied torque is well inside the limit.
 
     Parameters
     ----------

@@ -38,7 +38,8 @@ class SwingUpResult:
     peak_torque : numpy.ndarray
         max |tau| per active joint over the run (m,) (N m).
     saturated_fraction : float
-        Fraction of the samples at which the controller clipped its torque.
+        Fraction of the samples at which the acting law clipped its
+        demand (see :class:`~underact.Trajectory`'s ``saturated``).
     outside_limits : tuple of str
         The joints whose position left the URDF's limits (lower, upper) at
         some sample: the simulation has no joint stops, so such a run went

@@ -43,8 +43,11 @@ class Trajectory:
     active_joints : tuple of str
         Names of the m columns of ``tau`` (default ``tau0``, ...).
     saturated : numpy.ndarray
-        Whether the controller clipped its torque at each sample (N,) bool
-        (default all False).
+        Whether the acting law's demand exceeded its torque limit and was
+        clipped at each sample (N,) bool (default all False). Under a
+        Supervisor's ``"carry"`` hand-over the carried offset is added
+        after that, so just after a switch the applied torque can be well
+        inside the limit at a saturated sample.
 
     Raises
     ------
