@@ -12,12 +12,20 @@ from .joints import link_name
 
 __all__ = ["check_inertias"]
 
+#: How far (relative to the largest principal inertia) the largest may exceed
+#: the sum of the other two before it is warned about: published files round
+#: the equalities of flat plates, and a square plate's 1/3, 1/3, 2/3 written
+#: 0.333, 0.333, 0.667 exceeds by 0.15 %; no mass distribution is off by 1 %.
+TRIANGLE_TOLERANCE = 1e-2
+
 
 def check_inertias(model: pin.Model, data: pin.Data, source: str) -> None:
     """Refuse what leaves the dynamics undefined, naming the link: a negative
     or non-finite mass, or an M(q) that is not positive definite (a joint
     that moves no inertia, say). A link inertia tensor that is not positive
-    semi-definite is physically impossible but computable: warned about (a
+    semi-definite, or whose principal inertias break the triangle
+    inequality (each at most the sum of the other two: no mass distribution
+    has them), is physically impossible but computable: warned about (a
     slender link's near-zero principal inertia rounded below zero, often)."""
     for j in range(1, model.njoints):
         body = model.inertias[j]
@@ -28,11 +36,24 @@ def check_inertias(model: pin.Model, data: pin.Data, source: str) -> None:
         if body.mass < 0:
             raise ModelError(f"{source}: link {link!r} has mass {body.mass:g} kg; masses must be >= 0")
         principal = np.linalg.eigvalsh(rotational)
-        if principal[0] < -1e-12 * max(1.0, abs(principal[-1])):
-            warnings.warn(f"{source}: link {link!r} has an inertia tensor that is not positive semi-definite "
-                          f"(principal inertias {np.round(principal, 6).tolist()} kg m^2): physically "
-                          "impossible, used as written", UnderactWarning, stacklevel=4)
+        flaw = _impossibility(principal)
+        if flaw:
+            warnings.warn(f"{source}: link {link!r} has an inertia tensor that {flaw} (principal inertias "
+                          f"{np.round(principal, 6).tolist()} kg m^2): physically impossible, used as written",
+                          UnderactWarning, stacklevel=4)
     _check_mass_matrix(model, data, source)
+
+
+def _impossibility(principal: np.ndarray) -> str:
+    """What makes ascending principal inertias impossible, or ""."""
+    if principal[0] < -1e-12 * max(1.0, abs(principal[-1])):
+        return "is not positive semi-definite"
+    # the largest is the one that can exceed the others' sum; 1e-12 kg m^2
+    # as above, for the near-zero inertias of massless links
+    if principal[2] - principal[0] - principal[1] > TRIANGLE_TOLERANCE * principal[2] + 1e-12:
+        return ("breaks the triangle inequality (its largest principal inertia exceeds the sum of the other "
+                "two)")
+    return ""
 
 
 def _check_mass_matrix(model: pin.Model, data: pin.Data, source: str) -> None:

@@ -12,15 +12,20 @@ XML itself first and hands Pinocchio a normalized text:
   an error names the file and the culprit instead.
 
 urdfdom drops an ``<inertial>`` whose numbers it cannot parse (a decimal
-comma, ``nan``) and loads the link massless, and it accepts empty or
-inverted limits and negative damping; so every number of the file is read
-here first, and refused with the link or joint and the attribute named:
-not a number, not finite, a lower limit above the upper one, negative
-damping, friction, effort or speed, a movable joint with a zero-length
-axis. So are duplicate names, joints that name undefined links, a link
-with two parents, a cycle, and mimic joints (Pinocchio would make them
-independent degrees of freedom). Files over :data:`URDF_MAX_BYTES` are
-refused before parsing. :func:`resolve_meshes` finds every mesh of the visuals before
+comma, ``nan``, ``1_0``) or that lacks its ``<mass>``, its ``<inertia>`` or
+one of the six moments, and loads the link massless or with no rotational
+inertia; it uses the first of two ``<inertial>`` elements; and it accepts
+empty or inverted limits and negative damping. So every number of the file
+is read here first, as urdfdom reads it, and refused with the link or joint
+and the attribute named: not a number, not finite, a lower limit above the
+upper one, negative damping, friction, effort or speed, a movable joint
+with a zero-length axis; so is an incomplete or repeated ``<inertial>``.
+So are duplicate names, the name ``universe`` (Pinocchio's root joint and
+frame), joints that name undefined links, a link with two parents, a cycle,
+movable mimic joints (Pinocchio would make them independent degrees of
+freedom) and unexpanded xacro files. Should urdfdom still report an error
+on a model it builds, the error is raised. Files over
+:data:`URDF_MAX_BYTES` are refused before parsing. :func:`resolve_meshes` finds every mesh of the visuals before
 anything is drawn, so a missing one is known before a run, not after it.
 """
 
@@ -46,15 +51,20 @@ __all__ = ["UrdfDocument", "read_urdf", "build_model", "resolve_meshes", "MeshRe
 #: The link Drake and others treat as defined even when a file does not define it.
 WORLD = "world"
 
+#: The name Pinocchio gives its own root joint and frame.
+UNIVERSE = "universe"
+
 #: Largest URDF read by default (bytes): 16 MiB; the environment variable
 #: ``UNDERACT_MAX_FILE_BYTES`` overrides it.
 URDF_MAX_BYTES = 16 * 2**20
 
+#: The six moments urdfdom needs in an ``<inertia>``.
+_MOMENTS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 #: The numeric attributes of a URDF: element -> {attribute: count of numbers}.
 _NUMBERS = {
     "origin": {"xyz": 3, "rpy": 3},
     "mass": {"value": 1},
-    "inertia": {name: 1 for name in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")},
+    "inertia": {name: 1 for name in _MOMENTS},
     "axis": {"xyz": 3},
     "limit": {"lower": 1, "upper": 1, "effort": 1, "velocity": 1},
     "dynamics": {"damping": 1, "friction": 1},
@@ -68,6 +78,16 @@ _NUMBERS = {
 _NON_NEGATIVE = {("mass", "value"), ("limit", "effort"), ("limit", "velocity"), ("dynamics", "damping"),
                  ("dynamics", "friction")}
 _MOVABLE = ("revolute", "continuous", "prismatic", "floating", "planar")
+#: A number as urdfdom reads one: C++ ``>>`` in the classic locale, which
+#: skips leading white space and must consume the rest, so ASCII digits with
+#: an optional sign, point and exponent (float() also takes "1_0", "١" and
+#: trailing spaces, which urdfdom drops). inf and nan are taken too, only so
+#: that they are refused as not finite rather than as not numbers.
+_NUMBER = re.compile(r"[ \t\n\v\f\r]*[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|inf|infinity|nan)",
+                     re.IGNORECASE)
+#: Said when float() would read what urdfdom does not.
+_STRICT_HINT = (" (urdfdom reads only ASCII decimals split at spaces: no '_', no other digits, no tabs, no space "
+                "after a lone number)")
 
 
 @dataclass(frozen=True)
@@ -101,10 +121,15 @@ def read_urdf(path: str | Path) -> UrdfDocument:
     Raises
     ------
     ModelError
-        If the file is missing, unreadable, not XML, not a ``<robot>``, or
-        has a mimic joint; each message names the file.
+        If no path is given, or the file is missing, a directory,
+        unreadable, not XML, not a ``<robot>``, a xacro file, or has what
+        the module's description lists; each message names the file.
     """
+    if isinstance(path, str) and not path.strip():
+        raise ModelError("no URDF path given (an empty string)")  # Path("") would be the current folder
     path = Path(path)
+    if path.is_dir():
+        raise ModelError(f"{path} is a directory, not a URDF file")
     if not path.is_file():
         raise ModelError(f"URDF file not found: {path}")
     try:
@@ -114,14 +139,17 @@ def read_urdf(path: str | Path) -> UrdfDocument:
     try:
         tree = ET.parse(path)
     except ET.ParseError as err:
-        raise ModelError(f"malformed URDF {path}: {err}") from None
+        raise ModelError(_parse_error(path, err)) from None
     except OSError as err:
         raise ModelError(f"cannot read URDF {path}: {err}") from None
     robot = tree.getroot()
     if robot.tag != "robot":
         raise ModelError(f"{path}: root element is <{robot.tag}>, expected <robot>")
+    _refuse_xacro(robot, path)
+    _refuse_reserved_names(robot, path)
     _refuse_mimic_joints(robot, path)
     _check_numbers(robot, path)
+    _check_inertials(robot, path)
     _check_tree(robot, path)
     normalized = ET.fromstring(ET.tostring(robot))
     _add_implicit_world(normalized)
@@ -135,16 +163,32 @@ def build_model(document: UrdfDocument) -> pin.Model:
     Raises
     ------
     ModelError
-        Pinocchio refuses the file; the message names it and carries
+        Pinocchio refuses the file, or urdfdom reports an error and builds
+        a model all the same (it drops what it cannot parse, an
+        ``<inertial>`` say); the message names the file and carries
         urdfdom's own explanation.
     """
+    failure = None
     with _captured_stderr() as captured:
         try:
-            return pin.buildModelFromXML(document.text)
+            model = pin.buildModelFromXML(document.text)
         except (RuntimeError, ValueError) as err:
             failure = err
+    if failure is None:
+        errors = _logged_errors(captured.text)
+        if errors:  # a safety net under read_urdf's checks: the model is not the file's
+            raise ModelError(f"{document.path}: urdfdom reported an error and built a model without what it "
+                             f"could not read: {'; '.join(errors)}")
+        return model
     detail = " ".join(captured.text.split()) or str(failure)
     raise ModelError(f"Pinocchio cannot build a model from {document.path}: {detail}")
+
+
+def _logged_errors(text: str) -> list[str]:
+    """The messages of urdfdom's ``Error:`` lines (console_bridge prints
+    ``Error:   message`` and then ``at line N in file.cpp``); its warnings
+    and information lines are left alone."""
+    return [" ".join(line.split()[1:]) for line in text.splitlines() if line.startswith("Error:")]
 
 
 @dataclass(frozen=True)
@@ -183,7 +227,7 @@ def resolve_meshes(document: UrdfDocument, package_dirs: Sequence[str | Path]) -
     robot = ET.fromstring(document.text)
     roots = [document.folder.resolve(), *_package_roots(document.folder), *(Path(p).resolve() for p in package_dirs)]
     missing, outside, meshes = [], [], []
-    for link in robot.iter("link"):
+    for link in robot.findall("link"):  # the robot's own: urdfdom reads no <link> nested in a <gazebo> block
         for visual in list(link.findall("visual")):
             mesh = visual.find("geometry/mesh")
             if mesh is None:
@@ -242,11 +286,64 @@ def _mesh_file(written: str, package_dirs: Sequence[str | Path]) -> Path | None:
     return next((path for path in candidates if path.is_file()), None)
 
 
+def _parse_error(path: Path, err: ET.ParseError) -> str:
+    """The message for a file that is not XML; an undeclared ``xacro:``
+    prefix is a xacro file, not a broken one."""
+    message = f"malformed URDF {path}: {err}"
+    if "unbound prefix" in str(err) and "xacro:" in path.read_bytes().decode("utf-8", errors="replace"):
+        message += f"; it looks like a xacro file: {_expand_first(path)}"
+    return message
+
+
+def _expand_first(path: Path) -> str:
+    """The advice for a xacro file, with a command that would expand it."""
+    stem = path.name.removesuffix(".xacro").removesuffix(".urdf")
+    expanded = f"{stem}.urdf" if f"{stem}.urdf" != path.name else f"{stem}_expanded.urdf"
+    return f"expand it into a URDF first, e.g. `xacro {path.name} > {expanded}`"
+
+
+def _in_xacro_namespace(name: str) -> bool:
+    return name.startswith("{") and "xacro" in name[1:].partition("}")[0]
+
+
+def _refuse_xacro(robot: ET.Element, path: Path) -> None:
+    """A xacro file is a program that writes a URDF: read as a URDF, its
+    macros, properties and ``${...}`` expressions would be skipped or
+    garbled and a smaller or different robot loaded, silently."""
+    # an expanded file often keeps xmlns:xacro on <robot>: only its use counts
+    for element in robot.iter():
+        if not isinstance(element.tag, str):  # a comment or processing instruction
+            continue
+        if _in_xacro_namespace(element.tag):
+            found = f"element <xacro:{element.tag.partition('}')[2]}>"
+        elif any(_in_xacro_namespace(name) for name in element.attrib):
+            found = f"a xacro attribute in <{element.tag}>"
+        elif any("${" in value for value in element.attrib.values()):
+            found = f"a ${{...}} expression in <{element.tag}>"
+        else:
+            continue
+        raise ModelError(f"{path} is a xacro file ({found}), not a URDF: {_expand_first(path)}")
+
+
+def _refuse_reserved_names(robot: ET.Element, path: Path) -> None:
+    # Pinocchio's getJointId("universe") and getFrameId("universe") find its
+    # own root, so a joint's limits and annotations would silently vanish.
+    for kind in ("link", "joint"):
+        for element in robot.findall(kind):
+            if element.get("name") == UNIVERSE:
+                raise ModelError(f"{path}: {kind} {UNIVERSE!r}: Pinocchio names its root joint and frame "
+                                 f"{UNIVERSE!r}, so the {kind} would be confused with them; rename it")
+
+
 def _refuse_mimic_joints(robot: ET.Element, path: Path) -> None:
     # Pinocchio's URDF parser ignores <mimic>: the joint would become an
-    # independent degree of freedom, silently dropping the coupling.
-    for joint in robot.iter("joint"):
-        if joint.find("mimic") is not None:
+    # independent degree of freedom, silently dropping the coupling. Only the
+    # robot's own joints: a <joint> in a <gazebo> or <transmission> block is
+    # no joint of the model. A fixed joint has no degree of freedom to couple
+    # (Pinocchio merges its links), so its <mimic> changes nothing: Talos's
+    # gripper fingers are published so.
+    for joint in robot.findall("joint"):
+        if joint.find("mimic") is not None and joint.get("type") != "fixed":
             raise ModelError(
                 f"{path}: joint {joint.get('name')!r} is a mimic joint; underact refuses mimic "
                 "joints (Pinocchio would treat it as an independent degree of freedom)"
@@ -270,13 +367,13 @@ def _check_numbers(robot: ET.Element, path: Path) -> None:
 
 
 def _numbers(text: str, count: int, where: str, non_negative: bool) -> list[float]:
-    parts = text.split()
-    try:
-        values = [float(part) for part in parts]
-    except ValueError:
-        values = None
-    if values is None or len(values) != count:
-        raise ModelError(f"{where} must be {count} number{'s' * (count > 1)}, got {text!r}")
+    """The ``count`` numbers of an attribute, read as urdfdom reads them:
+    one number is the whole text, several are split at spaces."""
+    parts = [part for part in text.split(" ") if part] if count > 1 else [text]
+    if len(parts) != count or not all(_NUMBER.fullmatch(part) for part in parts):
+        raise ModelError(f"{where} must be {count} number{'s' * (count > 1)}, got {text!r}"
+                         f"{_STRICT_HINT if _python_reads(text, count) else ''}")
+    values = [float(part) for part in parts]
     if not all(math.isfinite(value) for value in values):
         raise ModelError(f"{where} must be finite, got {text!r}")
     if non_negative and any(value < 0 for value in values):
@@ -284,20 +381,61 @@ def _numbers(text: str, count: int, where: str, non_negative: bool) -> list[floa
     return values
 
 
+def _python_reads(text: str, count: int) -> bool:
+    """Whether float() reads the text as ``count`` numbers where urdfdom
+    does not: the difference is then worth explaining."""
+    try:
+        return len([float(part) for part in text.split()]) == count
+    except ValueError:
+        return False
+
+
 def _check_joint(joint: ET.Element, path: Path) -> None:
     """Limits that describe a range, and an axis that is a direction."""
     name, kind = joint.get("name"), joint.get("type")
+    where = f"{path}: joint {name!r}"
     limit = joint.find("limit")
     if kind in ("revolute", "prismatic") and limit is not None and \
             limit.get("lower") is not None and limit.get("upper") is not None:
-        lower, upper = float(limit.get("lower")), float(limit.get("upper"))
+        lower, upper = (_numbers(limit.get(end), 1, f"{where}: <limit {end}=...>", False)[0]
+                        for end in ("lower", "upper"))
         if lower > upper:
             raise ModelError(f"{path}: joint {name!r}: <limit lower={lower:g} upper={upper:g}> is an empty range "
                              "(lower above upper)")
     axis = joint.find("axis")
     if kind in _MOVABLE and axis is not None and axis.get("xyz") is not None:
-        if math.hypot(*(float(x) for x in axis.get("xyz").split())) < 1e-12:
+        if math.hypot(*_numbers(axis.get("xyz"), 3, f"{where}: <axis xyz=...>", False)) < 1e-12:
             raise ModelError(f"{path}: joint {name!r} has a zero-length axis {axis.get('xyz')!r}")
+
+
+def _check_inertials(robot: ET.Element, path: Path) -> None:
+    """An ``<inertial>`` urdfdom can read whole: it drops one without its
+    ``<mass value>`` (the link loads massless), its ``<inertia>`` or any of
+    the six moments (the link loads with no rotational inertia), and reads
+    only the first of two ``<inertial>``, ``<mass>``, ``<inertia>`` or
+    ``<origin>``."""
+    for link in robot.findall("link"):
+        where = f"{path}: link {link.get('name')!r}"
+        inertials = link.findall("inertial")
+        if len(inertials) > 1:
+            raise ModelError(f"{where} has {len(inertials)} <inertial> elements; urdfdom would use the first "
+                             "only: merge them into one")
+        for inertial in inertials:
+            for tag in ("mass", "inertia", "origin"):
+                if len(inertial.findall(tag)) > 1:
+                    raise ModelError(f"{where}: its <inertial> has {len(inertial.findall(tag))} <{tag}> elements; "
+                                     "urdfdom would use the first only")
+            mass, inertia = inertial.find("mass"), inertial.find("inertia")
+            if mass is None or mass.get("value") is None:
+                raise ModelError(f"{where}: its <inertial> has no <mass value=...>; urdfdom would drop the "
+                                 "<inertial> and load the link massless")
+            if inertia is None:
+                raise ModelError(f"{where}: its <inertial> has no <inertia>; urdfdom would load the link with no "
+                                 "rotational inertia")
+            missing = [moment for moment in _MOMENTS if inertia.get(moment) is None]
+            if missing:
+                raise ModelError(f"{where}: <inertia> lacks {', '.join(missing)} (all of {', '.join(_MOMENTS)} "
+                                 "are needed; urdfdom would load the link with no rotational inertia)")
 
 
 def _check_tree(robot: ET.Element, path: Path) -> None:
@@ -337,7 +475,8 @@ def _check_tree(robot: ET.Element, path: Path) -> None:
 
 def _add_implicit_world(robot: ET.Element) -> None:
     links = {link.get("name") for link in robot.findall("link")}
-    parents = {parent.get("link") for parent in robot.iter("parent")}
+    # the robot's own joints: a <parent> in a <gazebo> block is no joint's
+    parents = {parent.get("link") for parent in robot.findall("joint/parent")}
     if WORLD in parents and WORLD not in links:
         robot.insert(0, ET.Element("link", name=WORLD))
 
