@@ -257,6 +257,9 @@ def test_override_ignores_a_stale_transmission(tmp_path):
       '<mass value="0.0"/>\n      <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>'),
      r"M\(q\) is singular or indefinite at every configuration tried: joint\(s\) \['elbow'\] move no mass "
      r"or inertia \(link\(s\) \['link2'\]\)"),
+    # its square (a singular value's, an energy) would overflow: a bare OverflowError from the coupling check
+    (('<mass value="1.0"/>', '<mass value="1e300"/>'),
+     r"M\(q\) has entries of 2.5e\+299 \(kg, m\): too large .* SI units"),
 ])
 def test_physically_impossible_inertias_are_refused(tmp_path, edit, message):
     """An indefinite or singular M would give silently wrong dynamics."""

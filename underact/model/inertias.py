@@ -18,6 +18,10 @@ __all__ = ["check_inertias"]
 #: 0.333, 0.333, 0.667 exceeds by 0.15 %; no mass distribution is off by 1 %.
 TRIANGLE_TOLERANCE = 1e-2
 
+#: Largest mass-matrix entry computed with (kg m^2, or kg): far beyond any
+#: robot, and its square still a float.
+HUGE = 1e100
+
 
 def check_inertias(model: pin.Model, data: pin.Data, source: str) -> None:
     """Refuse what leaves the dynamics undefined, naming the link: a negative
@@ -61,6 +65,10 @@ def _check_mass_matrix(model: pin.Model, data: pin.Data, source: str) -> None:
     yaw at q = 0); it must be regular somewhere: q = 0 and three more."""
     offsets = np.random.default_rng(0).uniform(-1.0, 1.0, (4, model.nv)) * [[0.0], [1.0], [2.0], [3.0]]
     masses = [pin.crba(model, data, pin.integrate(model, pin.neutral(model), offset)) for offset in offsets]
+    largest = max(float(np.max(np.abs(M))) for M in masses)
+    if not largest < HUGE:  # squared (a singular value's square, an energy) it would overflow
+        raise ModelError(f"{source}: the mass matrix M(q) has entries of {largest:.3g} (kg, m): too large to compute "
+                         "with; are the masses, inertias and lengths in SI units?")
 
     def negligible(value: float, M: np.ndarray) -> bool:
         return value <= 1e-12 * max(1.0, float(np.max(np.diag(M))))
