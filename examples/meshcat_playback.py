@@ -22,10 +22,15 @@ from underact.viz.playback import play
 acrobot = ua.load(ua.models.path("acrobot"), gravity=9.8)  # Table 1 of the paper, g = 9.8
 goal = acrobot.upright_configuration()
 controller = ua.swing_up(acrobot, goal=goal)
+# 15 s: the swing-up hands over to balance at about 10.2 s, so each loop
+# shows some 5 s of balancing upright too.
 trajectory = ua.simulate(acrobot, controller, acrobot.hanging_configuration(), np.zeros(acrobot.n),
-                         duration=10.0)
+                         duration=15.0)
 print(trajectory)
 
 # The goal is drawn as a translucent ghost; the label above the robot names
 # the controller mode (swing-up, then balance).
-play(acrobot, trajectory, ghost=goal, loop=True)
+try:
+    play(acrobot, trajectory, ghost=goal, loop=True)
+except KeyboardInterrupt:  # Ctrl-C is how the looping playback ends, not an error: no traceback
+    print()  # the shell's prompt on a line of its own, after the terminal's ^C

@@ -12,8 +12,10 @@ value, named before anything runs; 3 when a swing-up does not end balanced,
 from __future__ import annotations
 
 import argparse
+import inspect
 import math
 import os
+import re
 import sys
 import time
 import warnings
@@ -29,10 +31,15 @@ from ..exceptions import InputError, MeshWarning, ModelError, UnderactError, Und
 from ..model import models
 from ..model.joints import units
 from ..planning.jit import METHODS as PLANNING_METHODS
+from ..simulation.checks import MAX_STEPS
 
 __all__ = ["main", "build_parser"]
 
 SWING_UP_METHODS = ("collocated", "noncollocated", "energy", "optimized")
+
+#: swingup's step without --dt (and without a plan to give one).
+DEFAULT_STEP = 1e-3
+
 
 
 class UsageError(InputError):
@@ -41,19 +48,58 @@ class UsageError(InputError):
     folder that does not exist is the file system's answer: exit 1.)"""
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argparse parser whose errors are said as the command's others are:
+    one line on stderr, exit 2 (argparse's own puts its usage block first,
+    up to a dozen lines that bury the one that matters).
+
+    ``late_help`` maps an option to a function making its help when the help
+    is shown: for help that needs an import the command line itself must not
+    make (underact.studies, which would slow every command and move the
+    point where its work starts, tests/apps/test_interrupt.py).
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.late_help = {}
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see '{self.prog} --help')\n")
+
+    def format_help(self) -> str:
+        for action, make in self.late_help.items():
+            action.help = make()
+        return super().format_help()
+
+
+def _command(sub, name: str, summary: str, description: str | None = None) -> argparse.ArgumentParser:
+    """A subcommand, its ``summary`` in the commands' list and its
+    ``description`` (default: the summary, as a sentence) atop its --help."""
+    return sub.add_parser(name, help=summary, description=description or f"{summary[0].upper()}{summary[1:]}.")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    """The ``underact`` command line's parser, its subcommands' included.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        A parser whose errors are one line on stderr (exit 2); each
+        subcommand sets ``run``, the function that runs it.
+    """
+    parser = _Parser(
         prog="underact",
         description="Swing up, balance and analyse underactuated robots from a URDF.",
     )
     parser.add_argument("--version", action="version", version=f"underact {version('underact')}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    # parser_class: each subcommand's errors one line too
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=_Parser)
 
-    info = sub.add_parser("info", help="joints, passive/active partition and inertial coupling")
+    info = _command(sub, "info", "joints, passive/active partition and inertial coupling")
     _add_model_arguments(info)
     info.set_defaults(run=run_info)
 
-    swing = sub.add_parser("swingup", help="simulate a swing-up from hanging rest and balance")
+    swing = _command(sub, "swingup", "simulate a swing-up from hanging rest and balance")
     _add_model_arguments(swing)
     swing.add_argument("--method", choices=SWING_UP_METHODS, default="collocated",
                        help="swing-up: collocated or non-collocated PFL, the energy law (collocated PFL with a "
@@ -89,7 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
     swing.add_argument("--gains", metavar="PATH", help="gains saved by 'underact tune' (JSON)")
     swing.set_defaults(run=run_swingup)
 
-    replay = sub.add_parser("play", help="replay a saved trajectory in meshcat, live or as an HTML file")
+    replay = _command(sub, "play", "replay a saved trajectory in meshcat, live or as an HTML file")
     replay.add_argument("trajectory", metavar="TRAJ", help="trajectory file (.csv or .npz, e.g. from swingup --csv)")
     _add_model_arguments(replay)
     replay.add_argument("--html", type=_file(*PAGE_SUFFIXES), metavar="PATH",
@@ -98,29 +144,37 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("--loop", action="store_true", help="repeat until Ctrl-C")
     replay.set_defaults(run=run_play)
 
-    bench = sub.add_parser("bench", help="time the controllers, simulation and batched paths")
-    bench.add_argument("--quick", action="store_true", help="few repetitions and small batches (seconds, not minutes)")
+    bench = _command(sub, "bench", "time the controllers, simulation and batched paths",
+                     "Time the controllers, the simulation and the batched paths on this machine, and print "
+                     "a table of the timings.")
+    bench.add_argument("--quick", action="store_true",
+                       help="few repetitions and small batches: a short run (a minute or two) to check that it "
+                       "works; its timings measure nothing useful")
     bench.add_argument("--json", type=_file(".json"), metavar="PATH",
                        help="also write the rows and the machine as JSON")
     bench.set_defaults(run=run_bench)
 
-    paper = sub.add_parser("paper", help="reproduce the paper's Figures 4-9 and a summary.json")
+    paper = _command(sub, "paper", "reproduce the paper's Figures 4-9 and a summary.json",
+                     "Reproduce Section 3 of the paper: Figures 4-9 for the Acrobot of Table 1, and a "
+                     "summary.json of what they show.")
     paper.add_argument("--out", required=True, type=_file(), metavar="DIR",
                        help="folder for the figures and summary.json")
     paper.add_argument("--quick", action="store_true", help="shorter runs and coarser grids (seconds)")
     paper.add_argument("--format", choices=("png", "svg", "pdf"), default="png", help="figure format (default: png)")
-    paper.add_argument("--urdf", metavar="URDF", help="Acrobot model (default: the bundled urdf/acrobot.urdf)")
+    paper.add_argument("--urdf", metavar="URDF", help="Acrobot model: a URDF file or a bundled model's name "
+                       "(default: the bundled acrobot, Table 1)")
     paper.set_defaults(run=run_paper)
 
-    robust = sub.add_parser("robustness", help="success rate under model mismatch, friction, noise, lag, delay, pulses")
+    robust = _command(sub, "robustness", "success rate under model mismatch, friction, noise, lag, delay, pulses")
     _add_scale_out_arguments(robust)
-    robust.add_argument("--effects", nargs="+", metavar="EFFECT", help="only these effects (default: all)")
+    effects = robust.add_argument("--effects", nargs="+", metavar="EFFECT", help="only these effects (default: all)")
+    robust.late_help[effects] = _effects_help
     robust.add_argument("--repeats", type=_count, default=2, help="seeds per size of a random effect (default: 2)")
     robust.add_argument("--out", type=_file(), metavar="DIR", help="folder for robustness.json, robustness.png and the "
                         "runs.jsonl journal (default: robustness-<robot>)")
     robust.set_defaults(run=run_robustness)
 
-    tuner = sub.add_parser("tune", help="tune swing-up and balance gains under a torque limit")
+    tuner = _command(sub, "tune", "tune swing-up and balance gains under a torque limit")
     _add_scale_out_arguments(tuner)
     tuner.add_argument("--budget", type=_count, default=40, help="cost evaluations (default: 40)")
     tuner.add_argument("--out", type=_file(".json"), metavar="PATH", default="gains.json",
@@ -128,8 +182,10 @@ def build_parser() -> argparse.ArgumentParser:
                        "PATH.jsonl journals the evaluations")
     tuner.set_defaults(run=run_tune)
 
-    gym = sub.add_parser("realaigym", help="the RealAIGym simulation leaderboard (v2): every method on the C.1 "
-                         "acrobot and pendubot, beside the published entries")
+    gym = _command(sub, "realaigym", "the RealAIGym simulation leaderboard (v2): every method on the C.1 "
+                   "acrobot and pendubot, beside the published entries",
+                   "Score every underact method by the RealAIGym simulation leaderboard's (v2) protocol on "
+                   "its C.1 acrobot and pendubot, beside the published entries.")
     gym.add_argument("--robot", choices=("acrobot", "pendubot", "both"), default="both",
                      help="which robot (default: both)")
     gym.add_argument("--methods", nargs="+", metavar="ENTRY",
@@ -187,6 +243,13 @@ def _file(*suffixes: str):
             raise argparse.ArgumentTypeError(f"use {suffix_choices(suffixes)}, got {text!r}")
         return text
     return path
+
+
+def _effects_help() -> str:
+    """--effects' help: the effects the library knows, by name."""
+    from ..studies.perturbations import EFFECTS
+
+    return f"only these effects (default: all): {', '.join(EFFECTS)}"
 
 
 def _count(text: str) -> int:
@@ -270,7 +333,28 @@ def _step(args, optimized: dict) -> float:
                           "off it (docs/planning.md): leave --dt out, or track with tvlqr", UnderactWarning,
                           stacklevel=2)
         return args.dt
-    return optimized["plan"].step if optimized else 1e-3
+    return optimized["plan"].step if optimized else DEFAULT_STEP
+
+
+def _step_source(args, optimized: dict) -> str:
+    """Where :func:`_step`'s step comes from, as a message says it."""
+    return "--dt" if args.dt is not None else "the plan's step" if optimized else "the default --dt"
+
+
+def _check_steps(duration: float, dt: float, step: str, fix: str = "shorten the run or lengthen --dt") -> None:
+    """Refuse a run of more steps than the simulator takes (said here as a
+    bad command line before any work, not as the simulator's error after
+    the model loads); ``step`` names
+    where ``dt`` came from (an option, the plan or a study), ``fix`` what the
+    command line can do about it."""
+    if duration / dt > MAX_STEPS:
+        raise UsageError(f"--duration {_short(duration)} s at {step} {_short(dt)} s is {_short(duration / dt)} "
+                         f"steps; at most {_short(MAX_STEPS)}: {fix}")
+
+
+def _short(number: float) -> str:
+    """A number as one would type it: 1e9 and 0.001, not 1e+09."""
+    return re.sub(r"e\+?(-?)0*(\d)", r"e\1\2", f"{number:.3g}")
 
 
 def run_swingup(args) -> int:
@@ -281,6 +365,8 @@ def run_swingup(args) -> int:
     _check_outputs(args)  # before the run, not after it
     if args.dt is not None and args.dt > args.duration:
         raise UsageError(f"--dt {args.dt:g} is longer than --duration {args.duration:g}: no step fits in the run")
+    if args.dt is not None or args.method != "optimized":  # else the plan's step, known once there is a plan
+        _check_steps(args.duration, args.dt or DEFAULT_STEP, _step_source(args, {}))
     system = _load(args)
     if args.html:
         from ..viz.playback import check_visuals
@@ -288,12 +374,14 @@ def run_swingup(args) -> int:
         check_visuals(system)  # a missing mesh is said now, not after the run
     gains = _gains(args, system)  # before the seconds of planning
     extra = _optimized_arguments(args, system)
+    dt = _step(args, extra)
+    _check_steps(args.duration, dt, _step_source(args, extra))  # the plan's step, known now
     controller = swing_up(system, method=args.method, torque_limit=args.torque_limit, **extra, **gains)
     if args.save_plan:
         print(f"plan:            {extra['plan'].save(args.save_plan)}")
     q0 = system.hanging_configuration() + args.offset
-    trajectory = simulate(system, controller, q0, np.zeros(system.n), duration=args.duration,
-                          dt=_step(args, extra), progress=sys.stderr.isatty())
+    trajectory = simulate(system, controller, q0, np.zeros(system.n), duration=args.duration, dt=dt,
+                          progress=sys.stderr.isatty())
     result = evaluate_swing_up(system, trajectory)
     switch = f"{result.swing_up_time:.3f} s" if result.swing_up_time is not None else "never"
     print(f"system:          {system}")
@@ -478,6 +566,12 @@ def _add_executor_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster, e.g. tcp://host:8786")
 
 
+def _default(function, parameter: str):
+    """``function``'s default for ``parameter``: what a study uses when the
+    command line does not say (read, not copied, so it cannot go stale)."""
+    return inspect.signature(function).parameters[parameter].default
+
+
 def _gains(args, system) -> dict:
     from ..studies.tuning import load_gains
 
@@ -496,6 +590,7 @@ def run_robustness(args) -> int:
             find_effect(name)
         except InputError as err:
             raise UsageError(f"--effects: {err}") from None
+    _check_steps(args.duration, _default(battery, "dt"), "the runs' step", "shorten the runs")
     system = _load(args)
     # the robot's name comes from the file: it names one folder here, never a path
     out = Path(args.out or f"robustness-{safe_name(system.model.name)}")
@@ -518,6 +613,7 @@ def run_tune(args) -> int:
     from ..studies.tuning import tune
 
     output_path(args.out, (".json",), creates_folders=True)
+    _check_steps(args.duration, _default(tune, "dt"), "the runs' step", "shorten the runs")
     system = _load(args)
     with executor_from(args.workers, args.scheduler, preload=(runs.__name__,)) as executor:
         result = tune(system, method=args.method, torque_limit=args.torque_limit, gains=_gains(args, system),
@@ -553,8 +649,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     Raises
     ------
     SystemExit
-        From argparse: code 2 for a bad command line, 0 after ``--help`` or
-        ``--version``.
+        From argparse: code 2 for a bad command line (one line on stderr),
+        0 after ``--help`` or ``--version``.
     """
     streams = [stream for stream in (sys.stdout, sys.stderr) if hasattr(stream, "reconfigure")]
     handling = [stream.errors for stream in streams]

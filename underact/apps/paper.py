@@ -142,8 +142,8 @@ def reproduce(out_dir: str | Path, quick: bool = False, settings: PaperSettings 
     settings
         Our choices for what the paper leaves open.
     urdf
-        The Acrobot model (default: ``urdf/acrobot.urdf``, Table 1), loaded
-        with g = 9.8.
+        The Acrobot model: a URDF file or a bundled model's name (default:
+        the bundled ``acrobot``, Table 1), loaded with g = 9.8.
     fmt
         Figure format: ``"png"``, ``"svg"`` or ``"pdf"``.
 
@@ -179,7 +179,7 @@ def reproduce(out_dir: str | Path, quick: bool = False, settings: PaperSettings 
         "settings": asdict(settings),
         "settings_note": "alpha, kp, kd, the LQR weights, the switching rule and the initial states "
                          "of Figures 7 and 9 are not given in the paper: they are our choices "
-                         "(see underact.paper.PaperSettings)",
+                         "(see underact.apps.paper.PaperSettings)",
         "figures": {},
     }
     # every figure made before any is written, so a failure leaves the folder's old set whole

@@ -11,6 +11,7 @@ package data, so :func:`path` finds them from any install, editable or not::
 
 from __future__ import annotations
 
+import difflib
 import os
 from importlib import resources
 from pathlib import Path
@@ -76,8 +77,25 @@ def resolve(name_or_path: str | os.PathLike) -> Path:
     -------
     pathlib.Path
         The file (which :func:`underact.load` checks).
+
+    Raises
+    ------
+    ModelError
+        A folder, or a name without a suffix that is neither a file nor a
+        bundled model; the message lists the bundled models and suggests
+        the closest.
     """
     given = Path(name_or_path)
-    if given.is_file() or given.suffix or not isinstance(name_or_path, str) or name_or_path not in names():
+    typed = isinstance(name_or_path, str) and not given.suffix  # what a bundled model's name looks like
+    if given.is_file():
         return given
-    return path(name_or_path)
+    if typed and name_or_path in names():
+        return path(name_or_path)
+    if given.is_dir():
+        raise ModelError(f"{given} is a folder, not a URDF file")
+    if typed:  # a misspelt name, most likely: "URDF file not found" would not say what else it could be
+        close = difflib.get_close_matches(name_or_path, names(), n=1)
+        raise ModelError(f"{name_or_path!r} is neither a file nor a bundled model"
+                         + (f"; did you mean {close[0]!r}?" if close else "")
+                         + f" (bundled: {', '.join(names())})")
+    return given

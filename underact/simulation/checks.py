@@ -8,7 +8,10 @@ from .._checks import finite_number
 from ..exceptions import InputError
 from ..model.system import System, check_same_joints
 
-__all__ = ["check_steps", "check_controller"]
+__all__ = ["MAX_STEPS", "check_steps", "check_controller"]
+
+#: The most steps a run may take (its recording alone would be gigabytes past it).
+MAX_STEPS = 1e8
 
 
 def check_steps(duration, dt, control_dt, substeps) -> tuple[float, int, int]:
@@ -19,8 +22,9 @@ def check_steps(duration, dt, control_dt, substeps) -> tuple[float, int, int]:
         if not value > 0:
             raise InputError(f"{label} must be positive, got {value}")
     steps = duration / dt
-    if steps < 1 - 1e-9 or steps > 1e8 or abs(steps - round(steps)) > 1e-6 * steps:
-        raise InputError(f"duration = {duration} s must be a whole number (1 to 1e8) of steps dt = {dt} s")
+    if steps < 1 - 1e-9 or steps > MAX_STEPS or abs(steps - round(steps)) > 1e-6 * steps:
+        raise InputError(f"duration = {duration} s must be a whole number (1 to {int(MAX_STEPS):,}) of steps "
+                         f"dt = {dt} s")
     if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
         raise InputError(f"substeps must be a positive integer, got {substeps!r}")
     if control_dt is None:
