@@ -78,7 +78,7 @@ def test_an_edit_of_an_inlined_kernel_reaches_its_cached_caller(tmp_path):
 
 
 NO_CACHE_FOLDER = """
-import sys, warnings
+import os, sys, warnings
 from pathlib import Path
 from numba.core import caching
 
@@ -92,6 +92,7 @@ with warnings.catch_warnings(record=True) as caught:
     from underact._kernels.references import locked_velocity_of
 print(*(str(warning.message) for warning in caught), sep="\\n", file=sys.stderr)
 folder = Path(numba.config.CACHE_DIR)
+assert os.environ["NUMBA_CACHE_DIR"] == str(folder)  # for worker processes too
 M = np.array([[2.0, 0.5], [0.5, 1.0]])
 print(locked_velocity_of(M, np.array([1.0, 0.0]), np.array([0]))[1])
 print(folder)
@@ -99,10 +100,14 @@ print(len(list(folder.rglob("*.nbi"))))
 """
 
 
-def test_without_a_writable_cache_folder_the_kernels_compile_into_a_temporary_one():
+@pytest.mark.parametrize("given", [None, "/proc/underact-cannot-write-here"])
+def test_without_a_writable_cache_folder_the_kernels_compile_into_a_temporary_one(given):
     """numba refuses to decorate a cached function when it has nowhere to
-    write: underact gives it a folder for the process, says so, and removes it."""
+    write (nor in NUMBA_CACHE_DIR, when that names a folder it cannot
+    write): underact gives it a folder for the process, says so, and removes it."""
     environment = {key: value for key, value in os.environ.items() if key != "NUMBA_CACHE_DIR"}
+    if given is not None:
+        environment["NUMBA_CACHE_DIR"] = given
     run = subprocess.run([sys.executable, "-c", NO_CACHE_FOLDER], capture_output=True, text=True, timeout=600,
                          env=environment)
     assert run.returncode == 0, run.stderr

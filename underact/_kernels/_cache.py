@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import atexit
 import hashlib
+import os
 import shutil
 import tempfile
 import warnings
@@ -101,34 +102,30 @@ def drop_stale_cache(folder: Path = KERNELS) -> bool:
     return True
 
 
-def ensure_a_cache_folder(folder: Path = KERNELS) -> Path | None:
-    """Give numba a temporary cache folder for this process when it has no
-    writable one for the kernels in ``folder`` (see the module's notes),
+def ensure_a_cache_folder() -> Path | None:
+    """Give numba a temporary cache folder for this process and its children
+    when it has no writable one for the kernels (see the module's notes),
     with an :class:`~underact.exceptions.UnderactWarning`.
-
-    Parameters
-    ----------
-    folder
-        A folder of kernel modules.
 
     Returns
     -------
     pathlib.Path or None
         The temporary folder (removed at exit), or None when numba has a
-        folder of its own, or ``NUMBA_CACHE_DIR`` names one.
+        writable folder of its own (``NUMBA_CACHE_DIR``, the in-tree one or
+        its user-wide one).
     """
-    from numba.core.caching import InTreeCacheLocator, UserWideCacheLocator
+    from numba.core.caching import FunctionCache
 
-    if numba.config.CACHE_DIR:
+    try:  # numba's own search, as a cached kernel of this folder meets it
+        FunctionCache(ensure_a_cache_folder)
         return None
-    source = str(folder / "_cache.py")  # numba's own test: can it write a cache for a function of this file?
-    if any(locator.from_function(ensure_a_cache_folder, source) is not None
-           for locator in (InTreeCacheLocator, UserWideCacheLocator)):
-        return None
+    except RuntimeError:  # "cannot cache function ...: no locator available"
+        pass
     temporary = Path(tempfile.mkdtemp(prefix="underact-numba-"))
     atexit.register(shutil.rmtree, temporary, ignore_errors=True)
-    numba.config.CACHE_DIR = str(temporary)
-    warnings.warn(f"numba cannot write its cache of the compiled kernels beside them ({folder / '__pycache__'}) "
-                  f"or in its user-wide folder: each run compiles them again (a minute or more); set "
-                  f"NUMBA_CACHE_DIR to a writable folder to keep them", UnderactWarning, stacklevel=2)
+    # the environment too: numba rereads it at each compile, and worker processes inherit it
+    os.environ["NUMBA_CACHE_DIR"] = numba.config.CACHE_DIR = str(temporary)
+    warnings.warn(f"numba cannot write its cache of the compiled kernels beside them ({KERNELS / '__pycache__'}), "
+                  f"in NUMBA_CACHE_DIR or in its user-wide folder: each run compiles them again (a minute or "
+                  f"more); set NUMBA_CACHE_DIR to a writable folder to keep them", UnderactWarning, stacklevel=2)
     return temporary
