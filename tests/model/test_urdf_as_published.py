@@ -113,6 +113,20 @@ def test_an_error_urdfdom_reports_on_a_model_it_builds_is_raised(tmp_path):
     assert build_model(read_urdf(URDF / "acrobot.urdf")).nv == 2
 
 
+@pytest.mark.parametrize("visual, said", [
+    ('<visual><geometry><box size="1 1 1"/></geometry><material name="red"><color rgba="255 0 0 1"/></material>'
+     '</visual>', "malformed color rgba values"),  # 0-255 colours, as some exporters write them
+    ("<visual><geometry/></visual>", "Geometry tag contains no child element"),
+])
+def test_an_error_urdfdom_reports_on_what_is_only_drawn_is_a_warning(tmp_path, visual, said):
+    """A colour or a shape urdfdom cannot read leaves the dynamics as the file gives them: the file
+    loads, with a warning naming it, instead of being refused."""
+    path = edited(tmp_path, '<link name="link1">', f'<link name="link1">{visual}')
+    with pytest.warns(ua.UnderactWarning, match=rf"published\.urdf: urdfdom could not read .*{said}"):
+        system = ua.load(path)
+    same_dynamics(system, load_quietly(URDF / "acrobot.urdf"))
+
+
 def test_the_published_models_build_with_nothing_from_urdfdom(capfd):
     paths = [ua.models.path(name) for name in ua.models.names()] + [example_robot_data_urdf("double_pendulum")]
     for path in paths:
@@ -263,7 +277,7 @@ def test_an_equality_as_published_is_not_warned_about(tmp_path, tensor):
 
 
 def test_a_directory_is_named_as_one(tmp_path):
-    with pytest.raises(ua.ModelError, match="is a directory, not a URDF file") as err:
+    with pytest.raises(ua.ModelError, match="is a folder, not a URDF file") as err:
         ua.load(tmp_path)
     assert str(tmp_path) in str(err.value)
 

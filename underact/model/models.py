@@ -86,7 +86,8 @@ def resolve(name_or_path: str | os.PathLike) -> Path:
         the closest.
     """
     given = Path(name_or_path)
-    typed = isinstance(name_or_path, str) and not given.suffix  # what a bundled model's name looks like
+    # what a bundled model's name looks like: no suffix, no folder
+    typed = isinstance(name_or_path, str) and not given.suffix and given.name == name_or_path
     if given.is_file():
         return given
     if typed and name_or_path in names():

@@ -35,6 +35,7 @@ import math
 import os
 import re
 import tempfile
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -44,7 +45,7 @@ from pathlib import Path
 import pinocchio as pin
 
 from .._files import check_size, read_limit
-from ..exceptions import InputError, ModelError
+from ..exceptions import InputError, ModelError, UnderactWarning
 
 __all__ = ["UrdfDocument", "read_urdf", "build_model", "resolve_meshes", "MeshReport", "build_visual_model"]
 
@@ -85,6 +86,9 @@ _MOVABLE = ("revolute", "continuous", "prismatic", "floating", "planar")
 #: that they are refused as not finite rather than as not numbers.
 _NUMBER = re.compile(r"[ \t\n\v\f\r]*[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|inf|infinity|nan)",
                      re.IGNORECASE)
+#: Words of urdfdom's errors about what is only drawn (a visual's colour or
+#: shape), which leave the dynamics as the file gives them.
+_DRAWN = ("material", "color", "colour", "texture", "geometry", "visual", "collision", "mesh")
 #: Said when float() would read what urdfdom does not.
 _STRICT_HINT = (" (urdfdom reads only ASCII decimals split at spaces: no '_', no other digits, no tabs, no space "
                 "after a lone number)")
@@ -129,7 +133,7 @@ def read_urdf(path: str | Path) -> UrdfDocument:
         raise ModelError("no URDF path given (an empty string)")  # Path("") would be the current folder
     path = Path(path)
     if path.is_dir():
-        raise ModelError(f"{path} is a directory, not a URDF file")
+        raise ModelError(f"{path} is a folder, not a URDF file")
     if not path.is_file():
         raise ModelError(f"URDF file not found: {path}")
     try:
@@ -176,9 +180,13 @@ def build_model(document: UrdfDocument) -> pin.Model:
             failure = err
     if failure is None:
         errors = _logged_errors(captured.text)
-        if errors:  # a safety net under read_urdf's checks: the model is not the file's
+        drawn = [error for error in errors if any(word in error.lower() for word in _DRAWN)]
+        if drawn:  # what is drawn only: the dynamics are the file's, the picture may lack a colour or a shape
+            warnings.warn(f"{document.path}: urdfdom could not read {'; '.join(drawn)}", UnderactWarning,
+                          stacklevel=3)
+        if len(drawn) < len(errors):  # a safety net under read_urdf's checks: the model is not the file's
             raise ModelError(f"{document.path}: urdfdom reported an error and built a model without what it "
-                             f"could not read: {'; '.join(errors)}")
+                             f"could not read: {'; '.join(e for e in errors if e not in drawn)}")
         return model
     detail = " ".join(captured.text.split()) or str(failure)
     raise ModelError(f"Pinocchio cannot build a model from {document.path}: {detail}")
