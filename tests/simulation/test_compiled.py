@@ -196,7 +196,13 @@ PROGRAMS = importlib.import_module("underact._kernels.programs")
 def record_blocks(monkeypatch) -> list[tuple[int, int]]:
     """The (start, stop) runs of each compiled call of a batch, as the calls begin."""
     blocks, run_rows = [], PROGRAMS._run_rows
-    monkeypatch.setattr(PROGRAMS, "_run_rows", lambda *args: blocks.append(args[4:6]) or run_rows(*args))
+
+    def recorded(*args):
+        blocks.append(args[4:6])
+        run_rows(*args)
+
+    recorded.overloads = run_rows.overloads  # what loop_is_compiled reads
+    monkeypatch.setattr(PROGRAMS, "_run_rows", recorded)
     return blocks
 
 
@@ -216,7 +222,8 @@ def test_a_batch_in_calls_of_a_few_runs_equals_one_call(monkeypatch, capsys, thr
     split = simulate_batch(system, controller, Q0, V0, duration=1.0, record_every=3, threads=threads,
                            progress=True)
     assert sorted(blocks) == [(0, 2), (2, 4), (4, 5)]
-    assert "5/5" in capsys.readouterr().err  # the bar counts runs
+    shown = capsys.readouterr().err
+    assert "5/5" in shown and COMPILING not in shown  # the bar counts runs; the batch's loop is compiled by now
     simulate_batch(system, controller, Q0, V0, duration=0.1, method="python", progress=True)
     assert "100/100" in capsys.readouterr().err  # and steps in the Python loop
     for a, b in ((whole.q, split.q), (whole.v, split.v), (whole.tau, split.tau), (whole.balancing, split.balancing)):
@@ -244,20 +251,41 @@ class StopAtTheFirstBlock:
 
 @pytest.mark.parametrize("threads", [1, 2])
 def test_ctrl_c_in_a_batch_drops_the_calls_not_yet_begun(monkeypatch, threads):
-    """40 calls of one 10 s run each (about 10 ms): Ctrl-C after the first
-    ends the batch; with two threads, the calls begun by then finish."""
+    """40 calls of one run each, Ctrl-C after the first: with one thread no
+    other call begins; with two, the calls after the first wait until the
+    batch shuts its threads down, so only those the threads had taken by
+    then (at most one each) begin, and the rest are dropped."""
     system = SYSTEMS["acrobot"]
     Q0 = np.tile(system.upright_configuration(), (40, 1)) + 0.01
-    blocks = record_blocks(monkeypatch)
-    monkeypatch.setattr(BATCH, "STEPS_PER_CALL", 10_000)
+    blocks, released, run_rows = [], threading.Event(), PROGRAMS._run_rows
+
+    def held_after_the_first(*args):
+        blocks.append(args[4:6])
+        if len(blocks) > 1:
+            released.wait(60)
+        run_rows(*args)
+
+    held_after_the_first.overloads = run_rows.overloads  # what loop_is_compiled reads
+
+    class ReleasedAtShutdown(PROGRAMS.ThreadPoolExecutor):
+        def shutdown(self, wait=True, *, cancel_futures=False):
+            super().shutdown(wait=False, cancel_futures=cancel_futures)
+            released.set()
+            super().shutdown(wait=wait)
+
+    monkeypatch.setattr(PROGRAMS, "_run_rows", held_after_the_first)
+    monkeypatch.setattr(PROGRAMS, "ThreadPoolExecutor", ReleasedAtShutdown)
+    monkeypatch.setattr(BATCH, "STEPS_PER_CALL", 1_000)  # one run of 1,000 steps a call
     monkeypatch.setattr(BATCH, "progress_bar", StopAtTheFirstBlock)
     with pytest.raises(KeyboardInterrupt):
-        simulate_batch(system, LQR(system), Q0, np.zeros((40, 2)), duration=10.0, record_every=100,
-                       threads=threads, progress=True)
-    assert len(blocks) == 1 if threads == 1 else len(blocks) < 20, blocks
+        simulate_batch(system, LQR(system), Q0, np.zeros((40, 2)), duration=1.0, threads=threads, progress=True)
+    assert len(blocks) == 1 if threads == 1 else 1 <= len(blocks) <= threads + 1, blocks
 
 
 SIGINT_IN_A_BATCH = """
+import signal
+# Python's own Ctrl-C handler, even under a runner started with SIGINT ignored (nohup, "pytest &")
+signal.signal(signal.SIGINT, signal.default_int_handler)
 import numpy as np
 import underact as ua
 from underact.simulation import batch
@@ -282,9 +310,7 @@ def test_a_real_sigint_stops_a_long_batch_within_its_calls():
     """2,000 runs of 10 s (several seconds of work) in calls of ten runs: a
     SIGINT after the first call stops the batch with KeyboardInterrupt."""
     command = subprocess.Popen([sys.executable, "-c", SIGINT_IN_A_BATCH], stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, text=True,
-                               # a runner started with SIGINT ignored (nohup, "pytest &") passes that on
-                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+                               stderr=subprocess.PIPE, text=True)
     deadline = threading.Timer(600, command.kill)  # should it never get there (a first compile takes a minute)
     deadline.daemon = True
     deadline.start()
@@ -297,7 +323,7 @@ def test_a_real_sigint_stops_a_long_batch_within_its_calls():
         command.kill()
         command.wait()
     assert first == "10\n", stderr
-    assert "KeyboardInterrupt" in stderr.splitlines()[-1], stderr
+    assert stderr.rstrip().endswith("KeyboardInterrupt"), stderr
     assert "finished" not in rest and len(rest.split()) < 100  # of the 200 calls
 
 

@@ -585,22 +585,25 @@ def plant_is_the_model(plant, program) -> bool:
                for model in _models(program))
 
 
-def loop_is_compiled(plant, plant_active, program) -> bool:
-    """Whether this process has :func:`run` compiled for the types of this
-    plant and program; if not, the next run compiles it (about a minute) or
-    loads it from numba's cache on disk.
+def loop_is_compiled(plant, plant_active, program, batch: bool = False) -> bool:
+    """Whether this process has :func:`run` (or, for ``batch``, the loop of
+    :func:`run_batch`) compiled for the types of this plant and program; if
+    not, the next run compiles it (about a minute) or loads it from numba's
+    cache on disk.
 
     Parameters
     ----------
     plant, plant_active, program
         As :func:`run` takes them.
+    batch
+        Ask about :func:`run_batch`'s loop, a compiled function of its own.
 
     Returns
     -------
     bool
     """
     kinds = tuple(numba.typeof(value) for value in (plant, plant_active, program))
-    return any(signature[:3] == kinds for signature in _run.overloads)
+    return any(signature[:3] == kinds for signature in (_run_rows if batch else _run).overloads)
 
 
 def run(plant, plant_active, program, own_terms, q, v, tau, dt, first, steps, last, control_every, substeps, out_q,

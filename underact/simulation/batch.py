@@ -162,7 +162,8 @@ def simulate_batch(system: System, controller: Controller, Q0, V0, duration: flo
         compiled loop takes the runs in calls of at most
         :data:`~underact.simulation.simulate.STEPS_PER_CALL` steps (at
         least one run each), so Ctrl-C stops it within a few tenths of a
-        second: the calls under way finish, and KeyboardInterrupt goes on.
+        second (a run longer than that is one call): the calls under way
+        finish, and KeyboardInterrupt goes on.
     progress
         Show a progress bar (tqdm) of the runs done (compiled loop) or of
         the steps (Python loop).
@@ -205,7 +206,7 @@ def _compiled_batch(system, controller, program, Q, V, dt, steps, record_every, 
     saturated, failures = np.zeros(shape, dtype=bool), np.full(len(Q), -1, dtype=np.int64)
     plant, active = system.compiled_body(), system.active_index
     with progress_bar(len(Q), 0, progress, SIMULATING, unit="run") as bar:
-        if not loop_is_compiled(plant, active, program):
+        if not loop_is_compiled(plant, active, program, batch=True):
             bar.set_description(COMPILING)  # else a first batch sits at 0 % for a minute
 
         def done(runs: int) -> None:
