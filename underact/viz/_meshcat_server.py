@@ -3,8 +3,9 @@
 meshcat's own server (``meshcat.servers.zmqserver``) binds its ZeroMQ port
 to 127.0.0.1 but its web port to every interface, so anyone on the network
 could watch, and send to, a viewer that meshcat advertises at
-http://127.0.0.1:7000. Run as ``python -m underact.viz._meshcat_server``
-(arguments as meshcat's); :func:`underact.viz.playback.play` starts it.
+http://127.0.0.1:7000. Run as ``python path/to/_meshcat_server.py``
+(arguments as meshcat's; by path, so the server imports no underact);
+:func:`underact.viz.playback.play` starts it.
 """
 
 from __future__ import annotations

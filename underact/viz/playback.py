@@ -30,6 +30,7 @@ from __future__ import annotations
 import atexit
 import html
 import json
+import os
 import subprocess
 import sys
 import time
@@ -627,8 +628,12 @@ def _loopback_viewer() -> meshcat.Visualizer:
     """A viewer on a server of its own whose web port, too, listens on
     loopback only (:mod:`underact.viz._meshcat_server`); the server stops
     when Python exits."""
-    server = subprocess.Popen([sys.executable, "-u", "-m", "underact.viz._meshcat_server"], stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE, start_new_session=True)  # Ctrl-C reaches Python only
+    # the file itself, not the module: no import of underact (Pinocchio, numba) in the server
+    script = Path(__file__).with_name("_meshcat_server.py")
+    paths = [str(Path(meshcat.__file__).parents[1]), os.environ.get("PYTHONPATH", "")]  # meshcat as here
+    server = subprocess.Popen([sys.executable, "-u", str(script)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              env={**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, paths))},
+                              start_new_session=True)  # Ctrl-C reaches Python only
     atexit.register(_stop, server)
     for line in iter(server.stdout.readline, b""):  # until it says where it listens, or stops
         if line.startswith(b"zmq_url="):
