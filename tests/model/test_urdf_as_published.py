@@ -285,3 +285,13 @@ def test_a_directory_is_named_as_one(tmp_path):
 def test_an_empty_path_says_no_path_was_given():
     with pytest.raises(ua.ModelError, match=r"^no URDF path given \(an empty string\)$"):
         ua.load("")
+
+
+def test_a_bare_name_that_is_no_file_points_to_the_bundled_models(tmp_path, monkeypatch):
+    """The command line takes a bundled model's name; ua.load wants its file, and says how."""
+    monkeypatch.chdir(tmp_path)  # no file called acrobot here
+    with pytest.raises(ua.ModelError, match=r"URDF file not found: acrobot \(a bundled model\? "
+                                            r"ua\.models\.path\('acrobot'\) gives its file\)"):
+        ua.load("acrobot")
+    with pytest.raises(ua.ModelError, match=r"URDF file not found: missing\.urdf$"):
+        ua.load("missing.urdf")

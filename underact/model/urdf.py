@@ -125,7 +125,7 @@ def read_urdf(path: str | Path) -> UrdfDocument:
     Raises
     ------
     ModelError
-        If no path is given, or the file is missing, a directory,
+        If no path is given, or the file is missing, a folder,
         unreadable, not XML, not a ``<robot>``, a xacro file, or has what
         the module's description lists; each message names the file.
     """
@@ -135,7 +135,10 @@ def read_urdf(path: str | Path) -> UrdfDocument:
     if path.is_dir():
         raise ModelError(f"{path} is a folder, not a URDF file")
     if not path.is_file():
-        raise ModelError(f"URDF file not found: {path}")
+        # a bare name is most likely a bundled model's, which the command line takes as such
+        bundled = f" (a bundled model? ua.models.path({str(path)!r}) gives its file)" if path.name == str(path) \
+            and not path.suffix else ""
+        raise ModelError(f"URDF file not found: {path}{bundled}")
     try:
         check_size(path, read_limit(URDF_MAX_BYTES))
     except InputError as err:
