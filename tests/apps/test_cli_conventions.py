@@ -35,6 +35,9 @@ def help_of(command, capsys) -> str:
     (["tune", "acrobot", "--budget", "0"], "underact tune: error: argument --budget:"),
     (["swingup"], "underact swingup: error: the following arguments are required: URDF"),
     (["bogus"], "underact: error: argument COMMAND: invalid choice: 'bogus'"),
+    # an unknown option is the command's, whose --help lists what it takes
+    (["swingup", "acrobot", "--frobnicate"], "underact swingup: error: unrecognized arguments: --frobnicate "
+                                             "(see 'underact swingup --help')"),
     ([], "underact: error: the following arguments are required: COMMAND"),
 ])
 def test_a_bad_command_line_is_one_line_on_stderr(command, said, capsys):

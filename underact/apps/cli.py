@@ -85,7 +85,8 @@ def build_parser() -> argparse.ArgumentParser:
     -------
     argparse.ArgumentParser
         A parser whose errors are one line on stderr (exit 2); each
-        subcommand sets ``run``, the function that runs it.
+        subcommand sets ``run``, the function that runs it, and
+        ``commands`` maps each name to its parser.
     """
     parser = _Parser(
         prog="underact",
@@ -94,6 +95,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"underact {version('underact')}")
     # parser_class: each subcommand's errors one line too
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=_Parser)
+    parser.commands = sub.choices  # each command's parser, by name
 
     info = _command(sub, "info", "joints, passive/active partition and inertial coupling")
     _add_model_arguments(info)
@@ -666,7 +668,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _run(argv: Sequence[str] | None) -> int:
     """:func:`main` with the streams set up."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:  # said by the command's own parser, whose --help lists its options
+        parser.commands[args.command].error(f"unrecognized arguments: {' '.join(unknown)}")
     shown_as, warnings.formatwarning = warnings.formatwarning, _warning_line
     try:
         return args.run(args)
