@@ -402,20 +402,19 @@ def _python_reads(text: str, count: int) -> bool:
 
 
 def _check_joint(joint: ET.Element, path: Path) -> None:
-    """Limits that describe a range, and an axis that is a direction."""
+    """Limits that describe a range, and an axis that is a direction (their
+    numbers already read by :func:`_check_numbers`)."""
     name, kind = joint.get("name"), joint.get("type")
-    where = f"{path}: joint {name!r}"
     limit = joint.find("limit")
     if kind in ("revolute", "prismatic") and limit is not None and \
             limit.get("lower") is not None and limit.get("upper") is not None:
-        lower, upper = (_numbers(limit.get(end), 1, f"{where}: <limit {end}=...>", False)[0]
-                        for end in ("lower", "upper"))
+        lower, upper = float(limit.get("lower")), float(limit.get("upper"))
         if lower > upper:
             raise ModelError(f"{path}: joint {name!r}: <limit lower={lower:g} upper={upper:g}> is an empty range "
                              "(lower above upper)")
     axis = joint.find("axis")
     if kind in _MOVABLE and axis is not None and axis.get("xyz") is not None:
-        if math.hypot(*_numbers(axis.get("xyz"), 3, f"{where}: <axis xyz=...>", False)) < 1e-12:
+        if math.hypot(*(float(x) for x in axis.get("xyz").split())) < 1e-12:
             raise ModelError(f"{path}: joint {name!r} has a zero-length axis {axis.get('xyz')!r}")
 
 
