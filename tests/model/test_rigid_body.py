@@ -1,6 +1,7 @@
 """The compiled rigid-body kernels against Pinocchio: random trees (hypothesis)
 and every model the tests load; the planar kernels on random planar trees
-and on the models that move in one plane."""
+and on the models that move in one plane; the two-link closed form on
+random planar chains of two revolute joints and on the two-joint models."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from hypothesis import strategies as st
 
 import underact as ua
 from support import URDF
-from underact._kernels import dynamics, planar
+from underact._kernels import dynamics, planar, two_link
 from underact._kernels import rigid_body as rb
 from underact.exceptions import ModelError
 from underact.model.resources import example_robot_data_urdf
@@ -139,13 +140,17 @@ def assert_close(actual: np.ndarray, expected: np.ndarray) -> None:
 
 def check_against_pinocchio(model: pin.Model, q, v, a, tau, depth_first: bool = True, kernels=rb) -> None:
     """Every entry point of the dynamics kernels on the model's RigidBody
-    (``kernels`` rigid_body) or its PlanarBody (planar) against Pinocchio."""
+    (``kernels`` rigid_body), its PlanarBody (planar) or its TwoLinkBody
+    (two_link) against Pinocchio."""
     data = model.createData()
     q_pin = pinocchio_configuration(model, q)
     body = rb.rigid_body(kinematic_tree(model))
     ws = rb.workspace(body)
-    if kernels is planar:
+    if kernels is not rb:
         body = planar.planar_body(body)
+        assert body is not None
+    if kernels is two_link:
+        body = two_link.two_link_body(body)
         assert body is not None
     n = model.nv
     out, mass = np.empty(n), np.empty((n, n))
@@ -179,12 +184,17 @@ MODELS = [(URDF / f"{name}.urdf", None) for name in ua.models.names()] + [
     (example_robot_data_urdf("double_pendulum"), ["joint1"])]
 
 
-@pytest.mark.parametrize("kernels", [rb, planar], ids=["spatial", "planar"])
+@pytest.mark.parametrize("kernels", [rb, planar, two_link], ids=["spatial", "planar", "two-link"])
 @pytest.mark.parametrize(("path", "passive"), MODELS, ids=lambda item: getattr(item, "stem", ""))
 def test_kernels_equal_pinocchio_on_the_models_the_tests_load(path, passive, kernels):
     system = ua.load(path, passive=passive)
     assert system.rigid_body().parent.shape == (system.n,)
-    assert isinstance(system.compiled_body(), planar.PlanarBody)  # every model here moves in one plane
+    # every model here moves in one plane; those of two joints are chains
+    closed_form = system.n == 2
+    assert isinstance(system.compiled_body(), two_link.TwoLinkBody if closed_form else planar.PlanarBody)
+    if kernels is two_link and not closed_form:
+        assert two_link.two_link_body(planar.planar_body(system.rigid_body())) is None
+        return
     rng = np.random.default_rng(0)
     for _ in range(5):
         n = system.n
@@ -210,16 +220,21 @@ def planar_joint(kind: str, world_axis: np.ndarray, world_rotation: np.ndarray) 
     return pin.JointModelPrismaticUnaligned(axis)
 
 
+PLANAR_SIZES, PLANAR_KINDS, CHAIN_OR_TREE = st.integers(1, 12), ("revolute", "continuous", "prismatic"), st.booleans()
+
+
 @st.composite
-def planar_cases(draw: st.DrawFn) -> Case:
-    """Trees of 1 to 12 joints moving in a random plane: random placements
-    (any rotation), each revolute axis along the plane's normal or against
-    it, each prismatic axis in the plane; inertias, levers and gravity with
-    out-of-plane parts, which must not change the joint-space dynamics."""
-    n = draw(st.integers(1, 12))
-    chain = draw(st.booleans())
-    kinds = ["revolute", *draw(st.lists(st.sampled_from(["revolute", "continuous", "prismatic"]), min_size=n - 1,
-                                        max_size=n - 1))]
+def planar_cases(draw: st.DrawFn, sizes=PLANAR_SIZES, kinds_after_the_first=PLANAR_KINDS,
+                 chains=CHAIN_OR_TREE) -> Case:
+    """Trees of 1 to 12 joints (``sizes``) moving in a random plane, the
+    first revolute, the others of ``kinds_after_the_first``, a chain or
+    not (``chains``): random placements (any rotation), each revolute axis
+    along the plane's normal or against it, each prismatic axis in the
+    plane; inertias, levers and gravity with out-of-plane parts, which must
+    not change the joint-space dynamics."""
+    n = draw(sizes)
+    chain = draw(chains)
+    kinds = ["revolute", *draw(st.lists(st.sampled_from(kinds_after_the_first), min_size=n - 1, max_size=n - 1))]
     rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
     normal = unit_vector(rng)
     model, world = pin.Model(), [np.eye(3)]
@@ -245,6 +260,12 @@ def test_planar_kernels_equal_pinocchio_on_random_planar_trees(case):
     check_against_pinocchio(case.model, case.q, case.v, case.a, case.tau, case.depth_first, kernels=planar)
 
 
+@settings(max_examples=60, deadline=None)
+@given(planar_cases(st.just(2), ("revolute", "continuous"), st.just(True)))
+def test_two_link_kernels_equal_pinocchio_on_random_planar_chains(case):
+    check_against_pinocchio(case.model, case.q, case.v, case.a, case.tau, kernels=two_link)
+
+
 def two_joint_body(elbow: pin.JointModel) -> rb.RigidBody:
     """A shoulder about y, then ``elbow`` 1 m below it."""
     model = pin.Model()
@@ -262,6 +283,18 @@ def two_joint_body(elbow: pin.JointModel) -> rb.RigidBody:
 def test_a_tree_off_one_plane_by_1e9_has_no_planar_reduction(in_plane, off_plane):
     assert planar.planar_body(two_joint_body(in_plane)) is not None
     assert planar.planar_body(two_joint_body(off_plane)) is None
+
+
+def test_only_a_chain_of_two_revolute_joints_has_a_closed_form():
+    assert two_link.two_link_body(planar.planar_body(two_joint_body(pin.JointModelRY()))) is not None
+    assert two_link.two_link_body(planar.planar_body(two_joint_body(pin.JointModelPX()))) is None
+    branches = pin.Model()  # both joints on the base: a tree, not a chain
+    for k in (1, 2):
+        branches.addJoint(0, pin.JointModelRY(), pin.SE3.Identity(), f"branch{k}")
+        branches.appendBodyToJoint(k, random_inertia(np.random.default_rng(k)), pin.SE3.Identity())
+    assert two_link.two_link_body(planar.planar_body(rb.rigid_body(kinematic_tree(branches)))) is None
+    three = ua.models.planar_chain([1.0] * 3, [0.5] * 3, passive=[0])
+    assert two_link.two_link_body(planar.planar_body(three.rigid_body())) is None
 
 
 def test_a_tree_of_prismatic_joints_only_has_no_planar_reduction():

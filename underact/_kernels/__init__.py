@@ -7,7 +7,7 @@ loops instead, one module per concern: angles and coordinates, small dense
 linear algebra, the outer loops, each control law, the swing-up references,
 saturation, the RK4 integrator, and the rigid-body dynamics (written once in
 ``dynamics``, on spatial bodies from ``rigid_body`` or planar ones from
-``planar``).
+``planar``, or in closed form for two-link chains in ``two_link``).
 
 The readable layers never call a kernel with raw work buffers: each module
 that they use ends in small typed wrappers (classes that own their buffers

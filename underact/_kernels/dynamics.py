@@ -5,7 +5,10 @@ A model reaches compiled code as a
 :class:`~underact._kernels.rigid_body.RigidBody` (spatial vectors, any
 tree) or, when it moves in one plane, as a
 :class:`~underact._kernels.planar.PlanarBody` (3-vectors, about a quarter
-of the arithmetic). Each kind brings its algebra and kinematics: the size
+of the arithmetic), and a planar chain of two revolute joints as a
+:class:`~underact._kernels.two_link.TwoLinkBody` (closed-form equations
+of motion, which :func:`register_kernels` takes as they are). Each
+recursive kind brings its algebra and kinematics: the size
 of its motion and force vectors (6 or 3), their inner product, the
 inertia-vector product, the two cross products, its forward kinematics and
 its potential energy. Its module registers them with :func:`register_body`,
@@ -32,8 +35,8 @@ import numba
 import numpy as np
 from numba.extending import overload
 
-__all__ = ["register_body", "rnea", "nonlinear_effects", "generalized_gravity", "mass_matrix", "aba",
-           "damped_aba", "mass_and_bias"]
+__all__ = ["BODIES", "register_body", "register_kernels", "rnea", "nonlinear_effects", "generalized_gravity",
+           "mass_matrix", "aba", "damped_aba", "mass_and_bias"]
 
 # Compiled without numba's reference counting (``_nrt=False``): the kernels
 # only take views of their argument arrays, but the atomic increments and
@@ -41,6 +44,9 @@ __all__ = ["register_body", "rnea", "nonlinear_effects", "generalized_gravity", 
 # the time of ABA; it also guarantees at compile time that no kernel
 # allocates. error_model="numpy" drops the zero-division checks.
 _OPTIONS = {"cache": True, "error_model": "numpy", "_nrt": False}
+
+#: Every kind of body the entry points run (the NamedTuple classes registered below).
+BODIES: list[type] = []
 
 
 def forward_kinematics(body, q, ws):
@@ -74,10 +80,18 @@ def register_body(body_class, size: int, dot, matvec, motion_cross, force_cross,
     """Make the stubs above, for bodies of ``body_class`` (a NamedTuple), the
     recursions on the given algebra (compiled kernels, inlined), its vectors
     having ``size`` entries, and its ``kinematics`` and ``energy`` kernels."""
+    register_kernels(body_class, kinematics, energy, *_recursions(size, dot, matvec, motion_cross, force_cross))
+
+
+def register_kernels(body_class, kinematics, energy, rnea, crba, aba) -> None:
+    """Make the stubs above, for bodies of ``body_class`` (a NamedTuple), the
+    given compiled kernels (inlined), in the stubs' order; a body with
+    equations of its own (closed forms) registers them here, not through
+    :func:`register_body`'s recursions."""
     for stub, implementation in zip((forward_kinematics, potential_energy, rnea_passes, crba_passes, aba_passes),
-                                    (kinematics, energy, *_recursions(size, dot, matvec, motion_cross,
-                                                                      force_cross))):
+                                    (kinematics, energy, rnea, crba, aba)):
         overload(stub, inline="always", jit_options=_OPTIONS)(_for(body_class, implementation))
+    BODIES.append(body_class)
 
 
 def _for(body_class, implementation):

@@ -30,7 +30,7 @@ import numpy as np
 from numba.extending import overload
 
 from .collocated import collocated_law
-from .dynamics import _OPTIONS, mass_and_bias
+from .dynamics import _OPTIONS, BODIES, mass_and_bias
 from .energy import energy_torque
 from .integrators import all_finite
 from .lqr import lqr_cost, lqr_torque, tracking_torque
@@ -40,13 +40,14 @@ from .references import arctan_position, energy_shaping_position, interpolate
 from .rigid_body import RigidBody, new_workspace
 from .saturation import saturate, scale
 from .stepping import accelerations_from_terms, rk4_steps
+from .two_link import TwoLinkBody
 
 __all__ = ["LQRProgram", "TVLQRProgram", "CollocatedProgram", "NonCollocatedProgram", "EnergyProgram",
            "SupervisorProgram", "ConstantRef", "ArctanRef", "EnergyShapingRef", "HomoclinicRef", "PlanRef",
            "SWITCH_TIMES", "control", "make_work", "loop_is_compiled", "plant_is_the_model", "run", "run_batch"]
 
-#: The controller's model in a program: spatial, or planar (see dynamics).
-Body = RigidBody | PlanarBody
+#: The controller's model in a program: spatial, planar or two-link (see dynamics).
+Body = RigidBody | PlanarBody | TwoLinkBody
 
 #: Switch times a Supervisor keeps per run.
 SWITCH_TIMES = 256
@@ -556,9 +557,9 @@ def _loop(plant, plant_active, program, own_terms, row, q, v, tau, dt, first, st
 
 
 def _models(program):
-    """The models (RigidBody or PlanarBody) in a program, its nested programs' included."""
+    """The models (a body of dynamics.BODIES) in a program, its nested programs' included."""
     for value in program:
-        if isinstance(value, (RigidBody, PlanarBody)):
+        if isinstance(value, tuple(BODIES)):
             yield value
         elif isinstance(value, tuple):
             yield from _models(value)

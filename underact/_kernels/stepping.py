@@ -1,8 +1,8 @@
 """A plant's RK4 step in compiled code, from Python in one crossing.
 
 A *plant* is the forward dynamics of a simulated robot as a named tuple of
-arrays: a :class:`~underact._kernels.rigid_body.RigidBody` or
-:class:`~underact._kernels.planar.PlanarBody` (any underact System: ABA
+arrays: a body of :data:`~underact._kernels.dynamics.BODIES` (any
+underact System, as :meth:`~underact.System.compiled_body` gives it: ABA
 with the URDF's damping) or a :class:`DoublePendulum`
 (RealAIGym's equations of motion). :func:`plant_accelerations` is one
 overloaded function whose implementation numba picks from the plant's
@@ -28,11 +28,10 @@ from numba.experimental import structref
 from numba.extending import overload
 
 from .double_pendulum import double_pendulum_kernel
-from .dynamics import _OPTIONS, damped_aba
+from .dynamics import _OPTIONS, BODIES, damped_aba
 from .integrators import rk4_combine, rk4_stage
 from .linalg import cholesky_in_place, cholesky_solve_in_place
-from .planar import PlanarBody
-from .rigid_body import RigidBody, new_workspace
+from .rigid_body import new_workspace
 
 __all__ = ["DoublePendulum", "Stepper", "plant_accelerations", "accelerations_from_terms", "rk4_steps",
            "new_stepper", "step", "vector_step"]
@@ -58,7 +57,7 @@ def plant_accelerations(plant, active, q, v, tau, full, ws, out):
 @overload(plant_accelerations, inline="always", jit_options=_OPTIONS)
 def _plant_accelerations(plant, active, q, v, tau, full, ws, out):
     kind = getattr(plant, "instance_class", None)
-    if kind is RigidBody or kind is PlanarBody:
+    if kind in BODIES:
         def rigid_body(plant, active, q, v, tau, full, ws, out):
             _full_torque(active, tau, full)
             damped_aba(plant, q, v, full, ws, out)

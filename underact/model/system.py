@@ -22,6 +22,7 @@ import pinocchio as pin
 from .._checks import check_vector, positive_number, real_array
 from .._kernels.planar import PlanarBody, planar_body
 from .._kernels.rigid_body import RigidBody, rigid_body
+from .._kernels.two_link import TwoLinkBody, two_link_body
 from ..exceptions import AnnotationError, InputError, ModelError, SimulationError
 from .annotations import declared_active_joints, resolve_partition
 from .coordinates import Coordinates, wrap_angles
@@ -566,19 +567,24 @@ class System:
         """
         return rigid_body(kinematic_tree(self.model))
 
-    def compiled_body(self) -> RigidBody | PlanarBody:
-        """The model as the compiled kernels run it: its planar reduction
-        (:class:`~underact._kernels.planar.PlanarBody`, the same dynamics
-        in 3-vectors, about a quarter of the arithmetic) when every joint
-        moves in one plane, as the Acrobot, the Pendubot and the gymnast
-        do; :meth:`rigid_body` otherwise. Read from the Pinocchio model now.
+    def compiled_body(self) -> RigidBody | PlanarBody | TwoLinkBody:
+        """The model as the compiled kernels run it: its closed form
+        (:class:`~underact._kernels.two_link.TwoLinkBody`) for a planar
+        chain of two revolute joints, as the Acrobot and the Pendubot are;
+        its planar reduction (:class:`~underact._kernels.planar.PlanarBody`,
+        the same dynamics in 3-vectors, about a quarter of the arithmetic)
+        when every joint moves in one plane, as the gymnast's do;
+        :meth:`rigid_body` otherwise. Read from the Pinocchio model now.
 
         Returns
         -------
-        RigidBody or PlanarBody
+        RigidBody, PlanarBody or TwoLinkBody
         """
         body = self.rigid_body()
-        return planar_body(body) or body
+        planar = planar_body(body)
+        if planar is None:
+            return body
+        return two_link_body(planar) or planar
 
     def compiled_dynamics(self) -> NamedTuple | None:
         """The plant of the compiled RK4 step
