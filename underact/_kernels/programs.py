@@ -317,7 +317,12 @@ def reference(ref, body, passive, active, t, q, v, potential, work, size):
     acceleration of the output into work.position/velocity/acceleration."""
 
 
-@overload(reference, jit_options=_OPTIONS)
+# Inlined into each law: the call passed the reference, the model and the
+# work buffers member by member, about 0.6 us a control step on the
+# Acrobot, as long as the rest of the recipe's law; inlined, a 10 s recipe
+# swing-up took 8.9 ms instead of 15.5 (two-link kernels, 2026-12-25), and
+# its first compile a few seconds more.
+@overload(reference, inline="always", jit_options=_OPTIONS)
 def _reference(ref, body, passive, active, t, q, v, potential, work, size):
     kind = getattr(ref, "instance_class", None)
     if kind is ConstantRef:
