@@ -5,9 +5,10 @@ about as much as a whole Pinocchio CRBA, and a control law written in numpy
 needs fifteen of them. The kernels here run the same equations in compiled
 loops instead, one module per concern: angles and coordinates, small dense
 linear algebra, the outer loops, each control law, the swing-up references,
-saturation, the RK4 integrator, and the rigid-body dynamics (written once in
-``dynamics``, on spatial bodies from ``rigid_body`` or planar ones from
-``planar``, or in closed form for two-link chains in ``two_link``).
+saturation, the RK4 integrator, and the rigid-body dynamics (the
+recursions written once in ``dynamics``, on spatial bodies from
+``rigid_body`` or planar ones from ``planar``; the closed form of two-link
+chains in ``two_link``).
 
 The readable layers never call a kernel with raw work buffers: each module
 that they use ends in small typed wrappers (classes that own their buffers

@@ -45,7 +45,8 @@ __all__ = ["BODIES", "register_body", "register_kernels", "rnea", "nonlinear_eff
 # allocates. error_model="numpy" drops the zero-division checks.
 _OPTIONS = {"cache": True, "error_model": "numpy", "_nrt": False}
 
-#: Every kind of body the entry points run (the NamedTuple classes registered below).
+#: Every kind of body the entry points run: the NamedTuple classes that the body
+#: modules (rigid_body, planar, two_link) register.
 BODIES: list[type] = []
 
 
@@ -83,13 +84,13 @@ def register_body(body_class, size: int, dot, matvec, motion_cross, force_cross,
     register_kernels(body_class, kinematics, energy, *_recursions(size, dot, matvec, motion_cross, force_cross))
 
 
-def register_kernels(body_class, kinematics, energy, rnea, crba, aba) -> None:
+def register_kernels(body_class, kinematics, energy, inverse_dynamics, inertia_matrix, forward_dynamics) -> None:
     """Make the stubs above, for bodies of ``body_class`` (a NamedTuple), the
     given compiled kernels (inlined), in the stubs' order; a body with
     equations of its own (closed forms) registers them here, not through
     :func:`register_body`'s recursions."""
     for stub, implementation in zip((forward_kinematics, potential_energy, rnea_passes, crba_passes, aba_passes),
-                                    (kinematics, energy, rnea, crba, aba)):
+                                    (kinematics, energy, inverse_dynamics, inertia_matrix, forward_dynamics)):
         overload(stub, inline="always", jit_options=_OPTIONS)(_for(body_class, implementation))
     BODIES.append(body_class)
 
@@ -223,10 +224,11 @@ def _recursions(size, dot, matvec, motion_cross, force_cross):
 
 
 # -- entry points -------------------------------------------------------------
-# Not inlined into their callers: numba passes each of a body's and a
-# workspace's arrays field by field, about 0.13-0.2 us a call, but inlining
+# Not inlined into their callers by numba: numba passes each of a body's and
+# a workspace's arrays field by field, about 0.13-0.2 us a call, but inlining
 # them into every program made the first compile of a swing-up 74 s instead
-# of 39 s (planar kernels) and ran no faster.
+# of 39 s (planar kernels) and ran no faster. The two-link closed form's
+# entry points are small enough that LLVM inlines them itself.
 
 
 @numba.njit(**_OPTIONS)

@@ -2,17 +2,18 @@
 
 The Acrobot, the Pendubot and RealAIGym's double pendulum are such chains,
 and the studies run them thousands of times. Their equations of motion fit
-in a few lines (Spong's eqs. 43-46 for the classic Acrobot), about a
-quarter of the planar recursions' arithmetic, small enough for LLVM to
-inline each entry point into the closed loop instead of passing the model
-and its Workspace member by member at every call.
+in a few lines (the paper's eqs. (51)-(52) for the classic Acrobot), a
+fraction of the planar recursions' arithmetic, small enough for LLVM to
+inline each entry point into its caller instead of passing the model and
+its Workspace member by member at every call.
 
 :func:`two_link_body` reduces a :class:`~underact._kernels.planar.PlanarBody`
 of that shape once. With body i at the plane angle phi_i (phi_0 = s_0 q_0,
 phi_1 = phi_0 + s_1 q_1, s_i = +-1 the axis along the plane's normal or
 against it), theta = phi_1 - phi_0 = s_1 q_1, the elbow e (the second
-joint's origin in body 0's frame), the centres of mass c_i (in body i's
-frame), masses m_i and inertias I_i about them, the kinetic energy is
+joint's origin from the first's) and the centres of mass c_i (from body
+i's joint), both in the plane's basis at phi = 0 as the PlanarBody keeps
+them, masses m_i and inertias I_i about the centres, the kinetic energy is
 
     T = 1/2 (a w_0^2 + b w_1^2) + d(theta) w_0 w_1,    w_i = dphi_i/dt,
 
@@ -51,23 +52,26 @@ class TwoLinkBody(NamedTuple):
 
     Attributes
     ----------
-    parent, kind, armature, damping
+    parent
+        (2,): [-1, 0], as in :class:`~underact._kernels.rigid_body.RigidBody`
+        (its length sizes the Workspace).
+    armature, damping
         As in :class:`~underact._kernels.rigid_body.RigidBody`: (2,).
     sign : numpy.ndarray
         (2,): s_i, +1 or -1, the joint's axis along n or against it.
     inertia_terms : numpy.ndarray
         (4,): a, b, d_c, d_s (kg m^2), the kinetic energy's coefficients.
     moment : numpy.ndarray
-        (2, 2): the first moments u_0, u_1 (kg m), each in its body's frame at phi = 0.
+        (2, 2): the first moments u_0, u_1 (kg m), in the plane's basis at phi = 0.
     gravity : numpy.ndarray
         (2,): the in-plane gravity acceleration (m/s^2).
     energy_offset : float
-        The potential energy at the bodies' first moments zero (J): the
-        out-of-plane heights' and the first joint's origin's, a constant.
+        The constant part of the potential energy (J): that of the centres
+        of mass' out-of-plane heights and of the total mass at the first
+        joint's origin.
     """
 
     parent: np.ndarray
-    kind: np.ndarray
     armature: np.ndarray
     damping: np.ndarray
     sign: np.ndarray
@@ -98,7 +102,7 @@ def two_link_body(planar: PlanarBody) -> TwoLinkBody | None:
                               m1 * elbow @ c1,
                               m1 * (elbow[0] * c1[1] - elbow[1] * c1[0])])
     return TwoLinkBody(
-        parent=planar.parent, kind=planar.kind, armature=planar.armature, damping=planar.damping,
+        parent=planar.parent, armature=planar.armature, damping=planar.damping,
         sign=planar.sign, inertia_terms=inertia_terms, moment=np.stack([m0 * c0 + m1 * elbow, m1 * c1]),
         gravity=planar.gravity,
         energy_offset=float(planar.energy_offset - (m0 + m1) * planar.gravity @ planar.offset[0]))
@@ -137,8 +141,8 @@ def _bias(model, v, terms):
     s0, s1 = model.sign[0], model.sign[1]
     w0 = s0 * v[0]
     w1 = w0 + s1 * v[1]
-    elbow = -terms[3] * w0 * w0 + terms[5]
-    return s0 * (terms[3] * w1 * w1 + terms[4] + elbow), s1 * elbow
+    second = -terms[3] * w0 * w0 + terms[5]  # the terms of phi_1's equation
+    return s0 * (terms[3] * w1 * w1 + terms[4] + second), s1 * second
 
 
 @numba.njit(inline="always", **_OPTIONS)
