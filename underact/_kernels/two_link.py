@@ -109,11 +109,18 @@ def two_link_body(planar: PlanarBody) -> TwoLinkBody | None:
 
 
 @numba.njit(inline="always", **_OPTIONS)
-def _gravity_term(model, ws, i):
-    """-g . d(Rot(phi_i) u_i)/dphi_i."""
+def _first_moment(model, ws, i):
+    """Rot(phi_i) u_i, body i's first moment in the plane at its angle (after the kinematics)."""
     c, s = ws.rotation[i, 0, 0], ws.rotation[i, 1, 0]
     ux, uy = model.moment[i, 0], model.moment[i, 1]
-    return model.gravity[0] * (s * ux + c * uy) - model.gravity[1] * (c * ux - s * uy)
+    return c * ux - s * uy, s * ux + c * uy
+
+
+@numba.njit(inline="always", **_OPTIONS)
+def _gravity_term(model, ws, i):
+    """-g . d(Rot(phi_i) u_i)/dphi_i, the derivative turning Rot(phi_i) u_i by a right angle."""
+    x, y = _first_moment(model, ws, i)
+    return model.gravity[0] * y - model.gravity[1] * x
 
 
 @numba.njit(inline="always", **_OPTIONS)
@@ -151,9 +158,8 @@ def potential_energy(model: TwoLinkBody, ws: Workspace) -> float:
     the world origin, as ``pin.computePotentialEnergy``."""
     energy = model.energy_offset
     for i in range(2):
-        c, s = ws.rotation[i, 0, 0], ws.rotation[i, 1, 0]
-        ux, uy = model.moment[i, 0], model.moment[i, 1]
-        energy -= model.gravity[0] * (c * ux - s * uy) + model.gravity[1] * (s * ux + c * uy)
+        x, y = _first_moment(model, ws, i)
+        energy -= model.gravity[0] * x + model.gravity[1] * y
     return energy
 
 
